@@ -1,0 +1,1 @@
+"""The calibration tool (camera intrinsics, extrinsics, marker-to-hand): not built yet."""

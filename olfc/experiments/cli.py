@@ -1,0 +1,82 @@
+"""`olfc-experiment NAME --out DIR [options]`: run one of the paper's experiments.
+
+Options are generated from each experiment's frozen config dataclass (field name with dashes,
+help text from the field metadata). Bad input ends with a one-line error and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from olfc.errors import OlfcError
+from olfc.experiments import hysteresis
+from olfc.experiments.report import to_jsonable
+
+__all__ = ["EXPERIMENTS", "main"]
+
+#: name -> (config class, run function, one-line description)
+EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
+    "hysteresis": (
+        hysteresis.HysteresisConfig,
+        hysteresis.run,
+        "paper Fig. 3: E-p 0→-90→0 and S-r 0→60→0 sweeps, loop width and reproducibility",
+    ),
+}
+
+
+def _add_config_options(parser: argparse.ArgumentParser, config_cls: type) -> None:
+    for f in dataclasses.fields(config_cls):
+        flag = "--" + f.name.replace("_", "-")
+        helptext = f.metadata.get("help", "")
+        if f.type in (bool, "bool"):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=helptext)
+        else:
+            kind = {"int": int, "float": float, "str": str}.get(str(f.type), f.type)
+            parser.add_argument(flag, type=kind, default=f.default, help=f"{helptext} (default: %(default)s)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="olfc-experiment", description="Run an OLFC paper experiment on the simulated arm."
+    )
+    sub = parser.add_subparsers(dest="name", required=True, metavar="NAME")
+    for name, (config_cls, _, description) in EXPERIMENTS.items():
+        p = sub.add_parser(name, help=description, description=description)
+        p.add_argument(
+            "--out", type=Path, default=Path("runs") / name, help="output folder (default: %(default)s)"
+        )
+        p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+        _add_config_options(p, config_cls)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    config_cls, run, _ = EXPERIMENTS[args.name]
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(config_cls)}
+    try:
+        config = config_cls(**values)
+        metrics = run(config, args.out, progress=not args.no_progress)
+    except OlfcError as exc:
+        print(f"olfc-experiment {args.name}: error: {exc}", file=sys.stderr)
+        return 2
+    summary = to_jsonable({k: v for k, v in metrics.items() if k not in ("config", "body_config")})
+    print(json.dumps(_short(summary), indent=1)[:4000])
+    print(f"wrote {args.out}/metrics.json and plots")
+    return 0
+
+
+def _short(obj):
+    """Drop long lists from the console summary (they are in metrics.json)."""
+    if isinstance(obj, dict):
+        return {k: _short(v) for k, v in obj.items() if not isinstance(v, list)}
+    return obj
+
+
+if __name__ == "__main__":
+    sys.exit(main())

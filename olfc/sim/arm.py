@@ -1,0 +1,398 @@
+"""SimulatedArm: the "true" musculoskeletal arm, built from the design MJCF with seeded errors.
+
+The true body differs from the design the way a built robot differs from its CAD model:
+every muscle attachment site is moved by a seeded Gaussian error and the link lengths are off by a
+few mm (`body_seed`); muscles wrap around bone geoms (the design's geometric model sees straight
+lines only); the wires are pull-only and nonlinear elastic (`WireLaw`); the joints carry Coulomb
+friction (MuJoCo `frictionloss` with noslip iterations, so friction does not creep), the source of
+the reproducible, rate-independent hysteresis of the paper's Fig. 3; gravity acts.
+
+Frames: torso frame = world frame at the shoulder centre, x forward, y left, z up (see the MJCF).
+Units: m, rad, N, s everywhere.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, MUSCLE_NAMES, BodyState
+from olfc.errors import ConfigError, InvalidCommandError, TensionLimitError
+from olfc.sim.muscle import WireLaw
+
+__all__ = ["DESIGN_MJCF", "SimArmConfig", "SimulatedArm"]
+
+#: Path of the design (nominal) MJCF shipped as package data.
+DESIGN_MJCF: Path = Path(str(resources.files("olfc.sim") / "assets" / "left_arm.xml"))
+
+_HAND_BODY = "hand"
+_ELBOW_BODY = "elbow_pitch_link"
+_TORSO_ROOT = "base"
+
+
+@dataclass(frozen=True)
+class SimArmConfig:
+    """Physics, sensors and scenario of the simulated arm. Defaults: the normal paper setup.
+
+    Manufacturing errors (seeded by `body_seed`):
+        site_error_mm: std of the Gaussian error on each coordinate of each muscle site [mm].
+        link_error_mm: std of the error on the upper-arm and forearm lengths [mm].
+    Muscles:
+        wire: the pull-only wire law.
+        tension_limit_N: hard limit per muscle; exceeding it stops the command [N].
+        zero_tension_N: tension wound into every muscle at the zero posture [N].
+        slack_threshold_N: below this a muscle is reported slack [N].
+        slack_takeup: the muscle driver winds a slack wire until it carries `takeup_tension_N`
+            (off by default: the paper's pure length control).
+        takeup_tension_N: tension the slack take-up holds at least [N].
+    Joints (order S-r, S-p, S-y, E-p, E-y):
+        joint_friction_Nm: Coulomb friction torque [N·m] (the hysteresis source).
+        joint_damping: viscous damping [N·m·s/rad].
+        joint_armature: rotor inertia [kg·m²].
+    Integration:
+        timestep_s: physics step [s]; control_dt_s: how often motor lengths are updated [s].
+        settle_velocity_rad_s: the body counts as at rest below this joint speed [rad/s].
+        settle_max_s: longest wait for rest after a command [s].
+    Sensors:
+        joint_sensors: False gives `theta is None` (vision-only mode).
+        theta_noise_deg: std of Gaussian joint-angle noise [deg]; theta_resolution_deg: quantum [deg].
+        tension_noise_N: std of Gaussian load-cell noise [N].
+    Scenario:
+        payload_kg: mass held in the hand [kg] (paper: 3.6).
+        torso_bend_deg: torso bent forward about the torso y axis [deg] (paper: 45).
+    """
+
+    body_seed: int = 0
+    site_error_mm: float = 2.5
+    link_error_mm: float = 3.0
+    wire: WireLaw = field(default_factory=WireLaw)
+    tension_limit_N: float = 800.0
+    zero_tension_N: float = 20.0
+    slack_threshold_N: float = 1.0
+    slack_takeup: bool = False
+    takeup_tension_N: float = 5.0
+    joint_friction_Nm: tuple[float, ...] = (5.0, 5.0, 1.5, 2.0, 0.5)
+    joint_damping: tuple[float, ...] = (2.0, 2.0, 0.5, 1.0, 0.3)
+    joint_armature: tuple[float, ...] = (0.01, 0.01, 0.005, 0.005, 0.002)
+    timestep_s: float = 0.002
+    control_dt_s: float = 0.01
+    settle_velocity_rad_s: float = 0.002
+    settle_max_s: float = 3.0
+    joint_sensors: bool = True
+    theta_noise_deg: float = 0.0
+    theta_resolution_deg: float = 0.0
+    tension_noise_N: float = 0.0
+    payload_kg: float = 0.0
+    torso_bend_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "site_error_mm",
+            "link_error_mm",
+            "theta_noise_deg",
+            "theta_resolution_deg",
+            "tension_noise_N",
+            "payload_kg",
+        ):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("tension_limit_N", "timestep_s", "control_dt_s", "settle_max_s"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("joint_friction_Nm", "joint_damping", "joint_armature"):
+            if len(getattr(self, name)) != len(JOINT_NAMES):
+                raise ConfigError(f"{name} needs {len(JOINT_NAMES)} values (one per joint)")
+        if self.control_dt_s < self.timestep_s:
+            raise ConfigError("control_dt_s must be >= timestep_s")
+
+    def to_dict(self) -> dict:
+        """JSON-ready copy (for metrics.json)."""
+        return dataclasses.asdict(self)
+
+
+def build_true_model(config: SimArmConfig, design: Path = DESIGN_MJCF) -> mujoco.MjModel:
+    """Compile the true body: the design with seeded errors, muscle law, friction and scenario."""
+    spec = mujoco.MjSpec.from_file(str(design))
+    rng = np.random.default_rng(config.body_seed)
+    spec.option.timestep = config.timestep_s
+
+    # Manufacturing errors: muscle attachment and via sites, then link lengths.
+    muscle_sites = sorted({w.name for t in spec.tendons for w in _tendon_sites(t)})
+    for name in muscle_sites:
+        site = spec.site(name)
+        site.pos = np.asarray(site.pos) + rng.normal(0.0, config.site_error_mm * 1e-3, 3)
+    for body_name in (_ELBOW_BODY, _HAND_BODY):
+        body = spec.body(body_name)
+        body.pos = np.asarray(body.pos) + np.array([0.0, 0.0, rng.normal(0.0, config.link_error_mm * 1e-3)])
+
+    for joint, fr, dmp, arm in zip(
+        (spec.joint(n) for n in JOINT_NAMES),
+        config.joint_friction_Nm,
+        config.joint_damping,
+        config.joint_armature,
+        strict=True,
+    ):
+        joint.frictionloss = fr
+        joint.damping = [dmp, 0.0, 0.0]  # MuJoCo 4: damping polynomial
+        joint.armature = arm
+
+    for tendon in spec.tendons:
+        tendon.stiffness = [config.wire.k1, config.wire.k2, 0.0]
+        tendon.springlength = [0.0, 1.0]  # dead band [0, l_motor]; l_motor is written each tick
+
+    if config.payload_kg > 0:
+        hand = spec.body(_HAND_BODY)
+        payload = hand.add_body(name="payload", pos=[0.0, 0.0, -0.03])
+        payload.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[0.03, 0, 0],
+            mass=config.payload_kg,
+            contype=0,
+            conaffinity=0,
+            rgba=[0.3, 0.3, 0.3, 1],
+        )
+    if config.torso_bend_deg != 0:
+        a = np.deg2rad(config.torso_bend_deg) / 2.0  # forward bend: rotate about +y
+        spec.body(_TORSO_ROOT).quat = [np.cos(a), 0.0, np.sin(a), 0.0]
+    return spec.compile()
+
+
+def _tendon_sites(tendon: mujoco.MjsTendon) -> list:
+    """The site wraps (origin, via, insertion) of a spec tendon, in path order."""
+    return [w.target for w in tendon.path if w.type == mujoco.mjtWrap.mjWRAP_SITE]
+
+
+class SimulatedArm:
+    """The simulated arm behind the body interface (`olfc.body.MusculoskeletalBody`).
+
+    Args:
+        config: physics, sensors and scenario (`SimArmConfig`).
+        seed: seed of the sensor noise (independent of `config.body_seed`).
+    """
+
+    joint_names: tuple[str, ...] = JOINT_NAMES
+    muscle_names: tuple[str, ...] = MUSCLE_NAMES
+
+    def __init__(self, config: SimArmConfig | None = None, seed: int | None = 0) -> None:
+        self.config = config or SimArmConfig()
+        self.model = build_true_model(self.config)
+        self.data = mujoco.MjData(self.model)
+        self._seed = seed
+        self._nstep = max(1, round(self.config.control_dt_s / self.config.timestep_s))
+        self._joint_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
+        self._joint_dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in JOINT_NAMES])
+        self._tendon_ids = np.array([self.model.tendon(n).id for n in MUSCLE_NAMES])
+        self._scratch = mujoco.MjData(self.model)
+        self._zero_lengths = self.path_lengths(np.zeros((1, 5)))[0] - self.config.wire.elongation(
+            self.config.zero_tension_N
+        )
+        self._length_range = self._reachable_length_range()
+        self.sim_seconds = 0.0  #: simulated time spent stepping [s]
+        self.wall_seconds = 0.0  #: wall time spent stepping [s]
+        self.reset()
+
+    def __repr__(self) -> str:
+        c = self.config
+        return (
+            f"SimulatedArm(body_seed={c.body_seed}, payload_kg={c.payload_kg}, "
+            f"torso_bend_deg={c.torso_bend_deg}, joint_sensors={c.joint_sensors}, "
+            f"slack_takeup={c.slack_takeup})"
+        )
+
+    # ----------------------------------------------------------------------------- interface
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """Joint limits [rad], (5, 2)."""
+        return np.deg2rad(JOINT_LIMITS_DEG)
+
+    @property
+    def length_range(self) -> np.ndarray:
+        """Reachable motor-side lengths [m], (10, 2)."""
+        return self._length_range.copy()
+
+    @property
+    def tension_limit(self) -> np.ndarray:
+        """Hard tension limit per muscle [N], (10,)."""
+        return np.full(len(MUSCLE_NAMES), self.config.tension_limit_N)
+
+    def zero_posture_lengths(self) -> np.ndarray:
+        """Motor lengths [m] holding `zero_tension_N` in every muscle with the joints at θ = 0."""
+        return self._zero_lengths.copy()
+
+    def reset(self) -> BodyState:
+        """Back to the initial state: θ = 0, muscles wound to the zero-posture lengths, at rest."""
+        mujoco.mj_resetData(self.model, self.data)
+        self._rng = np.random.default_rng(self._seed)
+        self._length_ref = self._zero_lengths.copy()
+        self._motor = self._zero_lengths.copy()
+        self._write_motor(self._motor)
+        mujoco.mj_forward(self.model, self.data)
+        self._settle(check=False)
+        self.data.time = 0.0
+        return self.state()
+
+    def state(self) -> BodyState:
+        """Current sensor readings (with the configured noise)."""
+        c = self.config
+        theta = None
+        if c.joint_sensors:
+            theta = self.true_theta()
+            if c.theta_noise_deg > 0:
+                theta = theta + self._rng.normal(0.0, np.deg2rad(c.theta_noise_deg), theta.shape)
+            if c.theta_resolution_deg > 0:
+                q = np.deg2rad(c.theta_resolution_deg)
+                theta = np.round(theta / q) * q
+        true_tension = self.true_tension()
+        tension = true_tension
+        if c.tension_noise_N > 0:
+            tension = np.maximum(tension + self._rng.normal(0.0, c.tension_noise_N, tension.shape), 0.0)
+        return BodyState(
+            theta=theta,
+            length=self._motor.copy(),
+            tension=tension,
+            length_ref=self._length_ref.copy(),
+            time=float(self.data.time),
+            slack=true_tension < c.slack_threshold_N,
+        )
+
+    def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
+        """Ramp the motor lengths linearly to `length_ref` [m] over `duration` [s].
+
+        See `olfc.body.MusculoskeletalBody.command`. On over-tension the ramp stops, the motors
+        return to the lengths held before this command, and `TensionLimitError` is raised.
+        """
+        target = self._validate(length_ref, duration)
+        start = self._motor.copy()
+        start_ref = self._length_ref.copy()
+        n_ticks = max(1, round(duration / self.config.control_dt_s))
+        for k in range(1, n_ticks + 1):
+            self._tick(start + (target - start) * (k / n_ticks))
+            self._check_tension(start, start_ref)
+        self._length_ref = target.copy()
+        if settle:
+            self._settle(check=True, safe=(start, start_ref))
+        return self.state()
+
+    # ----------------------------------------------------------------------- ground truth
+    def true_theta(self) -> np.ndarray:
+        """Joint angles of the simulation [rad], (5,), without sensor effects (ground truth)."""
+        return self.data.qpos[self._joint_qpos].copy()
+
+    def true_tension(self) -> np.ndarray:
+        """Muscle tensions [N], (10,), without sensor noise."""
+        elong = self.data.ten_length[self._tendon_ids] - self._motor
+        return self.config.wire.tension(elong)
+
+    def path_lengths(self, theta: np.ndarray) -> np.ndarray:
+        """Muscle path lengths of the true body [m], (N, 10), at postures `theta` [rad], (N, 5).
+
+        Kinematic only (wraps included, no dynamics); for calibration, tests and metrics.
+        """
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        out = np.empty((theta.shape[0], len(MUSCLE_NAMES)))
+        d = self._scratch
+        for i, q in enumerate(theta):
+            d.qpos[self._joint_qpos] = q
+            mujoco.mj_fwdPosition(self.model, d)
+            out[i] = d.ten_length[self._tendon_ids]
+        return out
+
+    # ----------------------------------------------------------------------------- internals
+    def _validate(self, length_ref: np.ndarray, duration: float) -> np.ndarray:
+        try:
+            target = np.array(length_ref, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidCommandError(f"length_ref must be numeric, got {length_ref!r}") from exc
+        if target.shape != (len(MUSCLE_NAMES),):
+            raise InvalidCommandError(
+                f"length_ref must have shape ({len(MUSCLE_NAMES)},) [m], got {target.shape}"
+            )
+        bad = ~np.isfinite(target)
+        if bad.any():
+            names = [MUSCLE_NAMES[i] for i in np.flatnonzero(bad)]
+            raise InvalidCommandError(f"length_ref is NaN/inf for muscles {names}")
+        if not (np.isfinite(duration) and duration > 0):
+            raise InvalidCommandError(f"duration must be a positive number of seconds, got {duration}")
+        lo, hi = self._length_range[:, 0], self._length_range[:, 1]
+        out = (target < lo) | (target > hi)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise InvalidCommandError(
+                f"length_ref for {MUSCLE_NAMES[i]!r} is {target[i] * 1e3:.1f} mm, outside the "
+                f"reachable range [{lo[i] * 1e3:.1f}, {hi[i] * 1e3:.1f}] mm "
+                f"({int(out.sum())} muscle(s) out of range)"
+            )
+        return target
+
+    def _write_motor(self, motor: np.ndarray) -> None:
+        self.model.tendon_lengthspring[self._tendon_ids, 1] = motor
+
+    def _tick(self, motor_cmd: np.ndarray) -> None:
+        """Hold `motor_cmd` for one control period (slack take-up applied if enabled)."""
+        motor = motor_cmd
+        if self.config.slack_takeup:
+            taut = self.data.ten_length[self._tendon_ids] - self.config.wire.elongation(
+                self.config.takeup_tension_N
+            )
+            motor = np.minimum(motor_cmd, taut)
+        self._motor = np.asarray(motor, dtype=float).copy()
+        self._write_motor(self._motor)
+        t0 = _time.perf_counter()
+        mujoco.mj_step(self.model, self.data, nstep=self._nstep)
+        self.wall_seconds += _time.perf_counter() - t0
+        self.sim_seconds += self._nstep * self.model.opt.timestep
+
+    def _check_tension(self, safe_motor: np.ndarray, safe_ref: np.ndarray) -> None:
+        tension = self.true_tension()
+        over = tension > self.config.tension_limit_N
+        if not over.any():
+            return
+        i = int(np.argmax(tension - self.config.tension_limit_N))
+        muscle, value = MUSCLE_NAMES[i], float(tension[i])
+        self._relax_to(safe_motor)
+        self._length_ref = safe_ref.copy()
+        raise TensionLimitError(muscle, value, self.config.tension_limit_N, self.state())
+
+    def _relax_to(self, motor: np.ndarray, duration: float = 1.0) -> None:
+        start = self._motor.copy()
+        n_ticks = max(1, round(duration / self.config.control_dt_s))
+        for k in range(1, n_ticks + 1):
+            self._tick(start + (motor - start) * (k / n_ticks))
+        self._settle(check=False)
+
+    def _settle(self, check: bool, safe: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Hold the motors until every joint is slower than the rest threshold for 0.1 s."""
+        still_needed = max(1, round(0.1 / self.config.control_dt_s))
+        still = 0
+        max_ticks = round(self.config.settle_max_s / self.config.control_dt_s)
+        for _ in range(max_ticks):
+            self._tick(self._length_ref)
+            if check and safe is not None:
+                self._check_tension(*safe)
+            if np.abs(self.data.qvel[self._joint_dof]).max() < self.config.settle_velocity_rad_s:
+                still += 1
+                if still >= still_needed:
+                    return
+            else:
+                still = 0
+
+    def _reachable_length_range(self) -> np.ndarray:
+        """Motor travel [m], (10, 2): from the path lengths over the joint range, with margins.
+
+        Lower end: the shortest path minus the elongation at the tension limit (shorter would
+        break the wire in any posture); upper end: the longest path plus 50 mm of slack.
+        """
+        rng = np.random.default_rng(12345)
+        lim = self.joint_limits
+        samples = rng.uniform(lim[:, 0], lim[:, 1], size=(2000, 5))
+        corners = np.array(np.meshgrid(*lim)).reshape(5, -1).T
+        lengths = self.path_lengths(np.vstack([samples, corners, np.zeros((1, 5))]))
+        lo = lengths.min(axis=0) - self.config.wire.elongation(self.config.tension_limit_N)
+        hi = lengths.max(axis=0) + 0.05
+        return np.stack([lo, hi], axis=1)
