@@ -39,9 +39,7 @@ MUSCLE_NAMES: tuple[str, ...] = (
 
 #: Joint limits of the design [deg], (5, 2) lower/upper, in JOINT_NAMES order. The MJCF holds the
 #: same values; `olfc.sim.SimulatedArm.joint_limits` reports them in rad.
-JOINT_LIMITS_DEG: np.ndarray = np.array(
-    [[-20.0, 90.0], [-110.0, 40.0], [-70.0, 70.0], [-135.0, 5.0], [-80.0, 80.0]]
-)
+JOINT_LIMITS_DEG: np.ndarray = np.array([[-20.0, 90.0], [-110.0, 40.0], [-70.0, 70.0], [-135.0, 5.0], [-80.0, 80.0]])
 
 
 @dataclass(frozen=True)

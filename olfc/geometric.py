@@ -105,10 +105,7 @@ class GeometricModel:
             pin.updateFramePlacements(self.model, self.data)
             pos = np.array([self.data.oMf[f].translation for f in self._frame_ids])
             jac = np.array(
-                [
-                    pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)[:3]
-                    for f in self._frame_ids
-                ]
+                [pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self._frame_ids]
             )  # (n_sites, 3, 5)
             for m, a, b in self._segments:
                 d = pos[b] - pos[a]

@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+import torch
 
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
+
+torch.set_num_threads(1)  # small networks: one thread is faster on 2 cores
 
 
 @pytest.fixture(scope="module")

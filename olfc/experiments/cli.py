@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from olfc.errors import OlfcError
-from olfc.experiments import hysteresis
+from olfc.experiments import bfc, hysteresis
 from olfc.experiments.report import to_jsonable
 
 __all__ = ["EXPERIMENTS", "main"]
@@ -25,6 +25,11 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
         hysteresis.HysteresisConfig,
         hysteresis.run,
         "paper Fig. 3: E-p 0→-90→0 and S-r 0→60→0 sweeps, loop width and reproducibility",
+    ),
+    "bfc": (
+        bfc.BFCConfig,
+        bfc.run,
+        "paper Fig. 4: basic feedback control before/after training the JMM on sensor data",
     ),
 }
 
@@ -47,9 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="name", required=True, metavar="NAME")
     for name, (config_cls, _, description) in EXPERIMENTS.items():
         p = sub.add_parser(name, help=description, description=description)
-        p.add_argument(
-            "--out", type=Path, default=Path("runs") / name, help="output folder (default: %(default)s)"
-        )
+        p.add_argument("--out", type=Path, default=Path("runs") / name, help="output folder (default: %(default)s)")
         p.add_argument("--no-progress", action="store_true", help="hide progress bars")
         _add_config_options(p, config_cls)
     return parser
@@ -57,6 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)  # small networks: one thread is faster than two on 2 cores
     config_cls, run, _ = EXPERIMENTS[args.name]
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(config_cls)}
     try:

@@ -39,9 +39,7 @@ class HysteresisConfig:
     command_dt_s: float = field(default=0.1, metadata={"help": "period of streamed length commands [s]"})
     elbow_amplitude_deg: float = field(default=-90.0, metadata={"help": "E-p sweep amplitude [deg]"})
     shoulder_amplitude_deg: float = field(default=60.0, metadata={"help": "S-r sweep amplitude [deg]"})
-    design_error_postures: int = field(
-        default=500, metadata={"help": "random postures for design_error_mm_rms"}
-    )
+    design_error_postures: int = field(default=500, metadata={"help": "random postures for design_error_mm_rms"})
 
     def __post_init__(self) -> None:
         from olfc.errors import ConfigError

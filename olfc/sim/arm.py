@@ -310,9 +310,7 @@ class SimulatedArm:
         except (TypeError, ValueError) as exc:
             raise InvalidCommandError(f"length_ref must be numeric, got {length_ref!r}") from exc
         if target.shape != (len(MUSCLE_NAMES),):
-            raise InvalidCommandError(
-                f"length_ref must have shape ({len(MUSCLE_NAMES)},) [m], got {target.shape}"
-            )
+            raise InvalidCommandError(f"length_ref must have shape ({len(MUSCLE_NAMES)},) [m], got {target.shape}")
         bad = ~np.isfinite(target)
         if bad.any():
             names = [MUSCLE_NAMES[i] for i in np.flatnonzero(bad)]
@@ -337,9 +335,7 @@ class SimulatedArm:
         """Hold `motor_cmd` for one control period (slack take-up applied if enabled)."""
         motor = motor_cmd
         if self.config.slack_takeup:
-            taut = self.data.ten_length[self._tendon_ids] - self.config.wire.elongation(
-                self.config.takeup_tension_N
-            )
+            taut = self.data.ten_length[self._tendon_ids] - self.config.wire.elongation(self.config.takeup_tension_N)
             motor = np.minimum(motor_cmd, taut)
         self._motor = np.asarray(motor, dtype=float).copy()
         self._write_motor(self._motor)
@@ -355,24 +351,42 @@ class SimulatedArm:
             return
         i = int(np.argmax(tension - self.config.tension_limit_N))
         muscle, value = MUSCLE_NAMES[i], float(tension[i])
-        self._relax_to(safe_motor)
-        self._length_ref = safe_ref.copy()
+        held = self._relax_to(safe_motor)
+        self._length_ref = np.where(held != safe_motor, held, safe_ref)
         raise TensionLimitError(muscle, value, self.config.tension_limit_N, self.state())
 
-    def _relax_to(self, motor: np.ndarray, duration: float = 1.0) -> None:
+    def _relax_to(self, motor: np.ndarray, duration: float = 1.0) -> np.ndarray:
+        """Ramp back to `motor`; then unwind (lengthen) any muscle still above 90 % of its limit.
+
+        Friction can leave the body elsewhere than where `motor` was safe, so the lengths held
+        before the command are not always safe again; unwinding only ever lowers a wire's tension.
+        Returns the motor lengths finally held.
+        """
         start = self._motor.copy()
         n_ticks = max(1, round(duration / self.config.control_dt_s))
         for k in range(1, n_ticks + 1):
             self._tick(start + (motor - start) * (k / n_ticks))
-        self._settle(check=False)
+        self._settle(check=False, hold=motor)
+        held = motor.copy()
+        for _ in range(50):
+            over = self.true_tension() > 0.9 * self.config.tension_limit_N
+            if not over.any():
+                break
+            held = np.where(over, held + 0.002, held)
+            self._settle(check=False, hold=held)
+        return held
 
-    def _settle(self, check: bool, safe: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        """Hold the motors until every joint is slower than the rest threshold for 0.1 s."""
+    def _settle(
+        self, check: bool, safe: tuple[np.ndarray, np.ndarray] | None = None, hold: np.ndarray | None = None
+    ) -> None:
+        """Hold the motors (at `hold`, default l_ref) until every joint is slower than the rest
+        threshold for 0.1 s."""
+        hold = self._length_ref if hold is None else hold
         still_needed = max(1, round(0.1 / self.config.control_dt_s))
         still = 0
         max_ticks = round(self.config.settle_max_s / self.config.control_dt_s)
         for _ in range(max_ticks):
-            self._tick(self._length_ref)
+            self._tick(hold)
             if check and safe is not None:
                 self._check_tension(*safe)
             if np.abs(self.data.qvel[self._joint_dof]).max() < self.config.settle_velocity_rad_s:

@@ -17,9 +17,7 @@ def test_jacobian_matches_finite_differences(rng):
     eps = 1e-6
     for q in _random_postures(rng, 10):
         J = geo.jacobian(q)
-        fd = np.stack(
-            [(geo.lengths(q + eps * e) - geo.lengths(q - eps * e)) / (2 * eps) for e in np.eye(5)], axis=1
-        )
+        fd = np.stack([(geo.lengths(q + eps * e) - geo.lengths(q - eps * e)) / (2 * eps) for e in np.eye(5)], axis=1)
         np.testing.assert_allclose(J, fd, atol=1e-7)
 
 

@@ -1,0 +1,88 @@
+"""The safety guard between controllers and the body.
+
+It rejects non-finite Δl, clips ‖Δl‖₂ to C_length (paper: 100 mm), keeps l_ref inside the motor
+travel, executes the command and turns a tension-limit stop into a clean, recorded outcome. It also
+records which muscles are slack after each command.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from olfc.body import BodyState, MusculoskeletalBody
+from olfc.errors import OlfcError, TensionLimitError
+
+__all__ = ["GuardedOutcome", "SafetyGuard", "UnsafeCommandError"]
+
+
+class UnsafeCommandError(OlfcError):
+    """A controller produced a command that must not reach the body (NaN/inf)."""
+
+
+@dataclass(frozen=True)
+class GuardedOutcome:
+    """Result of one guarded command.
+
+    Attributes:
+        state: body state after the command (after relaxing if it was stopped).
+        executed_delta: the Δl actually sent [m], (10,) (after clipping); zero if stopped.
+        clipped: True if ‖Δl‖ was clipped to C_length or l_ref to the motor travel.
+        stopped: True if the tension limit stopped the command.
+        stop_reason: human-readable reason ("" if not stopped).
+        stopped_muscle: muscle over its limit (None if not stopped).
+        slack_muscles: names of muscles slack after the command.
+    """
+
+    state: BodyState
+    executed_delta: np.ndarray
+    clipped: bool
+    stopped: bool
+    stop_reason: str
+    stopped_muscle: str | None
+    slack_muscles: tuple[str, ...]
+
+
+class SafetyGuard:
+    """Guard with C_length [m] (paper: 0.1 m = 100 mm)."""
+
+    def __init__(self, c_length: float = 0.1) -> None:
+        if not c_length > 0:
+            raise OlfcError(f"C_length must be > 0 m, got {c_length}")
+        self.c_length = c_length
+
+    def __repr__(self) -> str:
+        return f"SafetyGuard(c_length_mm={self.c_length * 1e3:.0f})"
+
+    def clip(self, delta: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Reject NaN/inf; scale Δl down to ‖Δl‖₂ ≤ C_length. Returns (Δl, clipped)."""
+        delta = np.asarray(delta, dtype=float)
+        if delta.shape != (10,):
+            raise UnsafeCommandError(f"Δl must have shape (10,), got {delta.shape}")
+        if not np.all(np.isfinite(delta)):
+            raise UnsafeCommandError(f"controller returned NaN/inf Δl: {delta}")
+        norm = float(np.linalg.norm(delta))
+        if norm > self.c_length:
+            return delta * (self.c_length / norm), True
+        return delta, False
+
+    def execute(
+        self, body: MusculoskeletalBody, state: BodyState, delta: np.ndarray, duration: float = 3.0
+    ) -> GuardedOutcome:
+        """Send l_ref = state.length_ref + clip(Δl) to `body`; never raises on over-tension."""
+        delta, clipped = self.clip(delta)
+        lo, hi = body.length_range.T
+        target = np.clip(state.length_ref + delta, lo, hi)
+        if not np.allclose(target, state.length_ref + delta):
+            clipped = True
+        try:
+            new = body.command(target, duration=duration)
+        except TensionLimitError as exc:
+            after = exc.state
+            return GuardedOutcome(after, np.zeros(10), clipped, True, str(exc), exc.muscle, _slack_names(body, after))
+        return GuardedOutcome(new, target - state.length_ref, clipped, False, "", None, _slack_names(body, new))
+
+
+def _slack_names(body: MusculoskeletalBody, state: BodyState) -> tuple[str, ...]:
+    return tuple(n for n, s in zip(body.muscle_names, state.slack, strict=True) if s)

@@ -1,0 +1,69 @@
+"""Pieces shared by experiments: building the body, the models and the self-body JMM."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from olfc.geometric import GeometricModel
+from olfc.learning.self_body import SelfBodyData, collect_self_body_data
+from olfc.networks.jmm import JMMConfig, JointMuscleMap, geometric_dataset
+from olfc.protocol import START_RANGE_DEG, draw_starts
+from olfc.sim import SimArmConfig, SimulatedArm
+from olfc.sim.muscle import WireLaw
+
+__all__ = ["SelfBodyJMM", "build_self_body_jmm", "make_arm"]
+
+#: Self-body data postures: the start box widened by this much on every side [deg].
+SELF_BODY_MARGIN_DEG = 10.0
+
+
+def make_arm(body_seed: int, seed: int, **overrides) -> tuple[SimulatedArm, GeometricModel]:
+    """A simulated arm and the geometric model calibrated to its zero posture."""
+    arm = SimulatedArm(SimArmConfig(body_seed=body_seed, **overrides), seed=seed)
+    return arm, GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+
+
+@dataclass
+class SelfBodyJMM:
+    """The JMM before (geometric only) and after training on the body's sensor data."""
+
+    before: JointMuscleMap
+    after: JointMuscleMap
+    data: SelfBodyData
+    geometric_fit_mm_rms: float
+    sensor_fit_mm_rms: float  # on held-out sensor samples, after training
+    sensor_fit_before_mm_rms: float  # the same samples, geometric JMM
+
+
+def build_self_body_jmm(
+    arm: SimulatedArm,
+    geo: GeometricModel,
+    n_samples: int,
+    noise_mm: float,
+    seed: int,
+    cache_dir: Path | None,
+    config: JMMConfig = JMMConfig(),
+    progress: bool = False,
+) -> SelfBodyJMM:
+    """Pretrain (or load) the geometric JMM, collect `n_samples` at rest, train a copy on 80 % of them."""
+    before = JointMuscleMap.from_geometric(geo, config, seed=0, progress=progress, cache_dir=cache_dir)
+    after = JointMuscleMap.from_geometric(geo, config, seed=0, progress=progress, cache_dir=cache_dir)
+    th, f, length = geometric_dataset(geo, config, WireLaw(), 2000, seed + 1)
+    geo_fit = float(np.sqrt(np.mean((before.lengths(th, f) - length) ** 2)) * 1e3)
+
+    rng = np.random.default_rng(seed + 7)
+    box = START_RANGE_DEG + np.array([-SELF_BODY_MARGIN_DEG, SELF_BODY_MARGIN_DEG])
+    postures = draw_starts(rng, n_samples, box)
+    data = collect_self_body_data(arm, lambda q: before.lengths(q, 30.0), postures, noise_mm * 1e-3, rng, progress)
+    n_train = int(0.8 * len(data.theta))
+    after.fit_sensor_data(data.theta[:n_train], data.tension[:n_train], data.length[:n_train], config, seed, progress)
+    test = slice(n_train, None)
+
+    def rms(jmm: JointMuscleMap) -> float:
+        pred = jmm.lengths(data.theta[test], data.tension[test])
+        return float(np.sqrt(np.mean((pred - data.length[test]) ** 2)) * 1e3)
+
+    return SelfBodyJMM(before, after, data, geo_fit, rms(after), rms(before))

@@ -1,0 +1,188 @@
+"""Joint-muscle mapping (JMM) h(θ, f) → l: the motor lengths that realise θ under tensions f.
+
+First trained from the geometric model (`from_geometric`), then from the body's own sensor data
+collected at rest (`fit_sensor_data`, the paper's "self-body image"). Units: θ [rad], f [N], l [m].
+
+Geometric training data: θ uniform in the joint limits shrunk by `margin_deg`, f uniform in
+`tension_range_N` per muscle, and l = h_geo(θ) + offset + x(f_zero) − x(f), where x is the nominal
+wire law's elongation and f_zero the zero-posture calibration tension (so h(θ, f_zero) equals the
+geometric model's motor lengths and a larger tension asks for a shorter motor length).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from olfc.body import JOINT_LIMITS_DEG
+from olfc.errors import OlfcError
+from olfc.geometric import GeometricModel
+from olfc.networks.checkpoint import load_network, save_network
+from olfc.networks.mlp import ScaledMLP, fit
+from olfc.sim.muscle import WireLaw
+
+__all__ = ["JMMConfig", "JointMuscleMap"]
+
+_KIND = "jmm"
+
+
+@dataclass(frozen=True)
+class JMMConfig:
+    """Training settings of the JMM.
+
+    Attributes:
+        hidden: hidden layer widths.
+        tension_range_N: range of the sampled tensions of the geometric data [N].
+        zero_tension_N: tension of the zero-posture calibration [N].
+        margin_deg: the geometric data stays this far inside the joint limits [deg].
+        geometric_samples, geometric_epochs: size and epochs of the geometric pretraining.
+        sensor_epochs: epochs of the training on the body's sensor data.
+        lr: Adam learning rate (cosine decay); batch_size: minibatch size.
+    """
+
+    hidden: tuple[int, ...] = (128, 128)
+    tension_range_N: tuple[float, float] = (0.0, 200.0)
+    zero_tension_N: float = 20.0
+    margin_deg: float = 5.0
+    geometric_samples: int = 20000
+    geometric_epochs: int = 100
+    sensor_epochs: int = 300
+    lr: float = 1e-2
+    batch_size: int = 1024
+
+
+class JointMuscleMap:
+    """h(θ, f) → l as a `ScaledMLP` (15 → hidden → 10)."""
+
+    def __init__(self, model: ScaledMLP) -> None:
+        if (model.n_in, model.n_out) != (15, 10):
+            raise OlfcError(f"a JMM network maps 15 -> 10, got {model.n_in} -> {model.n_out}")
+        self.model = model
+
+    def __repr__(self) -> str:
+        return f"JointMuscleMap({self.model!r})"
+
+    def lengths(self, theta: np.ndarray, tension: np.ndarray | float) -> np.ndarray:
+        """h(θ, f) [m]: θ (…, 5) [rad], f (…, 10) or scalar [N] → (…, 10)."""
+        theta = np.asarray(theta, dtype=float)
+        f = np.broadcast_to(np.asarray(tension, dtype=float), (*theta.shape[:-1], 10))
+        x = torch.as_tensor(np.concatenate([theta, f], axis=-1), dtype=torch.float32)
+        with torch.no_grad():
+            out = self.model(x).double().numpy()
+        if not np.all(np.isfinite(out)):
+            raise OlfcError("the JMM produced NaN/inf lengths; the network or its input is broken")
+        return out
+
+    @classmethod
+    def from_geometric(
+        cls,
+        geo: GeometricModel,
+        config: JMMConfig = JMMConfig(),
+        wire: WireLaw = WireLaw(),
+        seed: int = 0,
+        progress: bool = False,
+        cache_dir: Path | None = None,
+    ) -> JointMuscleMap:
+        """Pretrain on geometric data (see the module docstring).
+
+        The network is trained on the design lengths without the zero-posture offset and the
+        offset is added to its output bias afterwards (exact), so one pretrained network serves
+        every body; with `cache_dir` it is stored there and reused.
+        """
+        cache = None
+        if cache_dir is not None:
+            tag = f"{config.hidden}-{config.tension_range_N}-{config.zero_tension_N}-{config.margin_deg}-"
+            tag += f"{config.geometric_samples}-{config.geometric_epochs}-{config.lr}-{config.batch_size}-{seed}-"
+            tag += _stable_hash(geo.design.read_text())  # a changed design invalidates the cache
+            cache = Path(cache_dir) / f"jmm_geometric_{_stable_hash(tag)}.pt"
+            if cache.is_file():
+                jmm = cls.load(cache)
+                jmm._add_offset(geo.offset)
+                return jmm
+        theta, f, length = geometric_dataset(geo, config, wire, config.geometric_samples, seed)
+        length = length - geo.offset
+        x = np.concatenate([theta, f], axis=1)
+        model = ScaledMLP(15, 10, config.hidden)
+        model.set_scaling(x, length)
+        torch.manual_seed(seed)
+        model = ScaledMLP(
+            15,
+            10,
+            config.hidden,
+            model.in_mean.numpy(),
+            model.in_std.numpy(),
+            model.out_mean.numpy(),
+            model.out_std.numpy(),
+        )
+        fit(
+            model,
+            x,
+            length,
+            config.geometric_epochs,
+            config.lr,
+            config.batch_size,
+            seed,
+            progress,
+            "JMM geometric pretraining",
+        )
+        jmm = cls(model)
+        if cache is not None:
+            jmm.save(cache, {"note": "design lengths, no zero-posture offset", "tag": tag})
+        jmm._add_offset(geo.offset)
+        return jmm
+
+    def _add_offset(self, offset: np.ndarray) -> None:
+        with torch.no_grad():
+            self.model.out_mean += torch.as_tensor(offset, dtype=torch.float32)
+
+    def fit_sensor_data(
+        self,
+        theta: np.ndarray,
+        tension: np.ndarray,
+        length: np.ndarray,
+        config: JMMConfig = JMMConfig(),
+        seed: int = 0,
+        progress: bool = False,
+    ) -> float:
+        """Train on samples measured at rest: θ (N, 5), f (N, 10), motor lengths (N, 10)."""
+        x = np.concatenate([theta, tension], axis=1)
+        return fit(
+            self.model,
+            x,
+            length,
+            config.sensor_epochs,
+            config.lr / 3,
+            32,
+            seed,
+            progress,
+            "JMM sensor-data training",
+        )
+
+    def save(self, path: Path, extra: dict | None = None) -> Path:
+        return save_network(self.model, path, _KIND, extra)
+
+    @classmethod
+    def load(cls, path: Path) -> JointMuscleMap:
+        model, _ = load_network(path, _KIND)
+        return cls(model)
+
+
+def geometric_dataset(
+    geo: GeometricModel, config: JMMConfig, wire: WireLaw, n: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(θ (n, 5) [rad], f (n, 10) [N], l (n, 10) [m]) from the geometric model."""
+    rng = np.random.default_rng(seed)
+    lim = np.deg2rad(JOINT_LIMITS_DEG + np.array([config.margin_deg, -config.margin_deg]))
+    theta = rng.uniform(lim[:, 0], lim[:, 1], size=(n, 5))
+    f = rng.uniform(*config.tension_range_N, size=(n, 10))
+    length = geo.motor_lengths(theta) + wire.elongation(config.zero_tension_N) - wire.elongation(f)
+    return theta, f, length
+
+
+def _stable_hash(text: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(text.encode()).hexdigest()[:12]

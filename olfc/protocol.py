@@ -1,0 +1,259 @@
+"""The trial protocol of the paper: episodes, and Graph_ave / Graph_raw as data (no plotting).
+
+An episode: the start posture is reached by a feed-forward command (never teleported; hysteresis
+depends on the path), then N_trial = 0 is the feed-forward move l_ref = h(θ_ref, f_const), then
+N_trial^max feedback steps l_ref ← l_ref + guard(Δl). The error is ‖θ_ref − θ_cur‖₂ over the five
+joints. An optional learner observes each executed feedback command as (θ, θ', Δl).
+
+Random start postures are drawn uniformly from `START_RANGE_DEG`, a box around the paper's θ_0 well
+inside the joint limits (30° from θ_0 per joint; E-p −100…−20°).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from olfc.body import JOINT_NAMES, BodyState, MusculoskeletalBody
+from olfc.control.base import FeedbackController
+from olfc.control.safety import SafetyGuard
+from olfc.errors import ConfigError, OlfcError, TensionLimitError
+
+__all__ = [
+    "START_RANGE_DEG",
+    "THETA_0_DEG",
+    "EpisodeResult",
+    "GraphResult",
+    "ProtocolConfig",
+    "TransitionObserver",
+    "draw_starts",
+    "parse_target_deg",
+    "run_episode",
+    "run_graph",
+    "validate_target",
+]
+
+#: The paper's target posture θ_0 [deg].
+THETA_0_DEG: tuple[float, ...] = (30.0, -30.0, 30.0, -60.0, 30.0)
+
+#: Box of random start postures [deg], (5, 2) lower/upper per joint.
+START_RANGE_DEG: np.ndarray = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
+
+
+class TransitionObserver(Protocol):
+    """Anything that learns from executed commands (the online learner)."""
+
+    def observe(self, theta: np.ndarray, theta_next: np.ndarray, delta_length: np.ndarray) -> None: ...
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Trial protocol settings (paper defaults).
+
+    Attributes:
+        n_trial_max: feedback steps per episode (N_trial^max).
+        n_rand_max: random starts per graph (N_rand^max).
+        f_const_N: tension of the feed-forward move h(θ_ref, f_const) [N].
+        command_duration_s: duration of each command [s] (quasi-static, paper: 3 s).
+        c_length_m: clip of ‖Δl‖₂ [m] (paper C_length = 100 mm).
+        start_range_deg: box of random starts [deg], (5, 2).
+    """
+
+    n_trial_max: int = 10
+    n_rand_max: int = 5
+    f_const_N: float = 30.0
+    command_duration_s: float = 3.0
+    c_length_m: float = 0.1
+    start_range_deg: np.ndarray = field(default_factory=lambda: START_RANGE_DEG.copy())
+
+    def __post_init__(self) -> None:
+        if self.n_trial_max < 0 or self.n_rand_max < 1:
+            raise ConfigError("n_trial_max must be >= 0 and n_rand_max >= 1")
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One episode. Angles [rad] unless the name says deg; per-trial arrays have n_trial_max + 1 rows.
+
+    A stopped episode (tension limit) repeats its last measured values for the remaining trials.
+    """
+
+    theta_ref: np.ndarray
+    start_theta: np.ndarray
+    error_deg: np.ndarray
+    tension_norm_N: np.ndarray
+    peak_tension_N: float
+    slack_count: np.ndarray
+    theta: np.ndarray  # (n_trial_max + 1, 5) θ_cur after each trial
+    stopped_at_trial: int | None = None
+    stop_reason: str = ""
+    stopped_muscle: str | None = None
+
+
+@dataclass(frozen=True)
+class GraphResult:
+    """Graph_raw (per start) and Graph_ave (mean, variance over starts) of one controller."""
+
+    episodes: list[EpisodeResult]
+
+    @property
+    def raw_deg(self) -> np.ndarray:
+        """(n_rand, n_trial + 1) errors [deg]."""
+        return np.array([e.error_deg for e in self.episodes])
+
+    @property
+    def mean_deg(self) -> np.ndarray:
+        return self.raw_deg.mean(axis=0)
+
+    @property
+    def var_deg2(self) -> np.ndarray:
+        return self.raw_deg.var(axis=0)
+
+    @property
+    def tension_norm_raw_N(self) -> np.ndarray:
+        return np.array([e.tension_norm_N for e in self.episodes])
+
+    def summary(self) -> dict:
+        """JSON-ready dict: raw/mean/var of errors and tension norms, peaks and stops."""
+        return {
+            "mean_deg": self.mean_deg,
+            "var_deg2": self.var_deg2,
+            "raw_deg": self.raw_deg,
+            "tension_norm_N": self.tension_norm_raw_N.mean(axis=0),
+            "tension_norm_var_N2": self.tension_norm_raw_N.var(axis=0),
+            "peak_tension_N": max(e.peak_tension_N for e in self.episodes),
+            "slack_count_mean": np.mean([e.slack_count for e in self.episodes], axis=0),
+            "stops": [
+                {
+                    "episode": i,
+                    "trial": e.stopped_at_trial,
+                    "muscle": e.stopped_muscle,
+                    "reason": e.stop_reason,
+                }
+                for i, e in enumerate(self.episodes)
+                if e.stopped_at_trial is not None
+            ],
+        }
+
+
+def parse_target_deg(text: str) -> np.ndarray:
+    """'a,b,c,d,e' [deg] → θ_ref [rad], (5,); a clear error for anything else."""
+    parts = [p for p in str(text).replace(" ", "").split(",") if p]
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError as exc:
+        raise ConfigError(f"--target-deg must be 5 comma-separated numbers in deg, got {text!r}") from exc
+    if values.shape != (5,) or not np.all(np.isfinite(values)):
+        raise ConfigError(f"--target-deg must be 5 finite numbers (S-r,S-p,S-y,E-p,E-y) in deg, got {text!r}")
+    return np.deg2rad(values)
+
+
+def validate_target(theta_ref: np.ndarray, joint_limits: np.ndarray) -> np.ndarray:
+    """Check θ_ref [rad] against the joint limits [rad], (5, 2); the error names the joint."""
+    theta_ref = np.asarray(theta_ref, dtype=float)
+    for j, name in enumerate(JOINT_NAMES):
+        lo, hi = joint_limits[j]
+        if not lo <= theta_ref[j] <= hi:
+            raise ConfigError(
+                f"target {name} = {np.rad2deg(theta_ref[j]):.1f} deg is outside the joint limits "
+                f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
+            )
+    return theta_ref
+
+
+def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray = START_RANGE_DEG) -> np.ndarray:
+    """`n` random start postures [rad], (n, 5), uniform in the box [deg]."""
+    box = np.deg2rad(np.asarray(start_range_deg, dtype=float))
+    return rng.uniform(box[:, 0], box[:, 1], size=(n, 5))
+
+
+def run_episode(
+    body: MusculoskeletalBody,
+    controller: FeedbackController,
+    theta_ref: np.ndarray,
+    start: np.ndarray,
+    feedforward: Callable[[np.ndarray], np.ndarray] | None,
+    config: ProtocolConfig = ProtocolConfig(),
+    learner: TransitionObserver | None = None,
+    start_feedforward: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> EpisodeResult:
+    """One episode from `start` [rad] toward `theta_ref` [rad] (see the module docstring).
+
+    `feedforward(θ) -> l_ref` gives the N_trial = 0 move (None: trial 0 is the start itself);
+    `start_feedforward` reaches the start posture (default: `feedforward`).
+    """
+    guard = SafetyGuard(config.c_length_m)
+    reach = start_feedforward or feedforward
+    if reach is None:
+        raise OlfcError("run_episode needs a feed-forward model to reach the start posture")
+    lo, hi = body.length_range.T
+    try:
+        state = body.command(np.clip(reach(start), lo, hi), duration=config.command_duration_s)
+    except TensionLimitError as exc:
+        state = exc.state
+    start_theta = _theta(state)
+    stop: tuple[int, str, str | None] | None = None
+    if feedforward is not None:
+        try:
+            state = body.command(np.clip(feedforward(theta_ref), lo, hi), duration=config.command_duration_s)
+        except TensionLimitError as exc:
+            state, stop = exc.state, (0, str(exc), exc.muscle)
+    records = [state]
+    peak = float(state.tension.max())
+    for trial in range(1, config.n_trial_max + 1):
+        if stop is not None:
+            records.append(records[-1])
+            continue
+        theta_before = _theta(state)
+        outcome = guard.execute(body, state, controller.delta_length(state, theta_ref), config.command_duration_s)
+        state = outcome.state
+        peak = max(peak, float(state.tension.max()))
+        if outcome.stopped:
+            stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
+        elif learner is not None:
+            learner.observe(theta_before, _theta(state), outcome.executed_delta)
+        records.append(state)
+    thetas = np.array([_theta(s) for s in records])
+    return EpisodeResult(
+        theta_ref=np.asarray(theta_ref, float),
+        start_theta=start_theta,
+        error_deg=np.rad2deg(np.linalg.norm(thetas - theta_ref, axis=1)),
+        tension_norm_N=np.array([np.linalg.norm(s.tension) for s in records]),
+        peak_tension_N=peak,
+        slack_count=np.array([int(s.slack.sum()) for s in records]),
+        theta=thetas,
+        stopped_at_trial=None if stop is None else stop[0],
+        stop_reason="" if stop is None else stop[1],
+        stopped_muscle=None if stop is None else stop[2],
+    )
+
+
+def run_graph(
+    body: MusculoskeletalBody,
+    controller: FeedbackController,
+    theta_ref: np.ndarray,
+    starts: Sequence[np.ndarray],
+    feedforward: Callable[[np.ndarray], np.ndarray] | None,
+    config: ProtocolConfig = ProtocolConfig(),
+    learner: TransitionObserver | None = None,
+    start_feedforward: Callable[[np.ndarray], np.ndarray] | None = None,
+    progress: bool = False,
+    desc: str = "episodes",
+) -> GraphResult:
+    """Graph_raw / Graph_ave data: one episode per start posture, in order."""
+    validate_target(theta_ref, body.joint_limits)
+    episodes = [
+        run_episode(body, controller, theta_ref, s, feedforward, config, learner, start_feedforward)
+        for s in tqdm(starts, desc=desc, disable=not progress, leave=False)
+    ]
+    return GraphResult(episodes)
+
+
+def _theta(state: BodyState) -> np.ndarray:
+    if state.theta is None:
+        raise OlfcError("the protocol measures ‖θ_ref − θ_cur‖ and needs θ_cur (joint sensors or θ_est)")
+    return state.theta

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from olfc.body import MusculoskeletalBody
+from olfc.control.base import FeedbackController
+from olfc.errors import ConfigError
+from olfc.protocol import (
+    ProtocolConfig,
+    draw_starts,
+    parse_target_deg,
+    run_episode,
+    run_graph,
+    validate_target,
+)
+
+from .fakes import LinearFakeBody
+
+THETA_REF = np.deg2rad([30, -30, 30, -60, 30])
+
+
+class ExactBFC(FeedbackController):
+    def __init__(self, body):
+        self.body = body
+
+    def delta_length(self, state, theta_ref):
+        return self.body.lengths(theta_ref) - self.body.lengths(state.theta)
+
+
+class Recorder:
+    def __init__(self):
+        self.seen = []
+
+    def observe(self, theta, theta_next, delta_length):
+        self.seen.append((theta, theta_next, delta_length))
+
+
+def test_fake_body_implements_protocol():
+    assert isinstance(LinearFakeBody(), MusculoskeletalBody)
+
+
+def test_episode_counts_trials_and_commands():
+    """One start move + one feed-forward move + N_trial feedback commands; N_trial + 1 errors."""
+    body = LinearFakeBody()
+    learner = Recorder()
+    cfg = ProtocolConfig(n_trial_max=4)
+    ff = lambda q: body.lengths(q) + 0.002  # noqa: E731 - a model 2 mm off everywhere
+    ep = run_episode(body, ExactBFC(body), THETA_REF, np.zeros(5), ff, cfg, learner)
+    assert body.commands == 1 + 1 + 4
+    assert ep.error_deg.shape == (5,) and ep.theta.shape == (5, 5)
+    assert len(learner.seen) == 4
+    assert ep.error_deg[0] > 0.1  # the offset model misses at N_trial = 0
+    assert ep.error_deg[1] < 1e-6  # exact BFC on a linear body converges in one step
+
+
+def test_graph_runs_every_start_with_the_same_starts():
+    """Graph_raw has one row per start; the same seed draws the same starts."""
+    body = LinearFakeBody()
+    starts = draw_starts(np.random.default_rng(3), 3)
+    np.testing.assert_array_equal(starts, draw_starts(np.random.default_rng(3), 3))
+    g = run_graph(body, ExactBFC(body), THETA_REF, starts, body.lengths, ProtocolConfig(n_trial_max=2))
+    assert g.raw_deg.shape == (3, 3)
+    assert g.mean_deg.shape == (3,) and g.var_deg2.shape == (3,)
+    np.testing.assert_allclose(g.episodes[1].start_theta, starts[1], atol=1e-12)
+
+
+def test_target_outside_limits_is_a_clear_error():
+    """A target beyond a joint limit names the joint and the limits."""
+    limits = LinearFakeBody().joint_limits
+    with pytest.raises(ConfigError, match="E-p"):
+        validate_target(np.deg2rad([30, -30, 30, 20, 30]), limits)
+
+
+@pytest.mark.parametrize("text", ["1,2,3", "a,b,c,d,e", "1,2,3,4,nan"])
+def test_parse_target_rejects_bad_text(text):
+    with pytest.raises(ConfigError):
+        parse_target_deg(text)
