@@ -1,11 +1,14 @@
 """Experiment `hysteresis` (paper Fig. 3, finding 1): joint tracking shows reproducible hysteresis.
 
 From θ = 0, the target of one joint sweeps 0 → A → 0 over `half_period_s` each way, `cycles`
-times (E-p with A = −90°, then S-r with A = 60°); the target posture is turned into motor lengths
-by the length model (the geometric model plus the zero-posture offset until a JMM is given) and
-streamed to the body every `command_dt_s`. The loop width is the widest gap between the outbound
-and return branches at equal θ_ref over cycles 2..N (cycle 1 starts from a different friction
-state and is reported separately); the cycle spread is the largest deviation between cycles 2..N.
+times (E-p with A = −90°, then S-r with A = 60°). The target posture becomes motor lengths by the
+length model and is streamed to the body every `command_dt_s`. Length models: 'geometric' (design
+lengths + zero-posture offset, the default) or 'jmm' (the paper's choice: the JMM h(θ, 30 N)
+trained on the body's own sensor data; its sensor data cover the start box of the protocol, so the
+sweeps partly extrapolate and the E-p loop grows, see the README). The loop width is the widest gap
+between the outbound and return branches at equal θ_ref over cycles 2..N (cycle 1 starts from a
+different friction state and is reported separately); the cycle spread is the largest deviation
+between cycles 2..N.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES, MusculoskeletalBody
+from olfc.experiments.common import build_self_body_jmm
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
@@ -40,6 +44,12 @@ class HysteresisConfig:
     elbow_amplitude_deg: float = field(default=-90.0, metadata={"help": "E-p sweep amplitude [deg]"})
     shoulder_amplitude_deg: float = field(default=60.0, metadata={"help": "S-r sweep amplitude [deg]"})
     design_error_postures: int = field(default=500, metadata={"help": "random postures for design_error_mm_rms"})
+    length_model: str = field(
+        default="geometric",
+        metadata={"help": "θ_ref → l_ref: 'geometric' (design + zero offset) or 'jmm' (self-body JMM, the paper's)"},
+    )
+    self_body_samples: int = field(default=300, metadata={"help": "random commands to train the JMM"})
+    cache_dir: str = field(default="runs/cache", metadata={"help": "where the pretrained JMM is cached"})
 
     def __post_init__(self) -> None:
         from olfc.errors import ConfigError
@@ -48,6 +58,8 @@ class HysteresisConfig:
             raise ConfigError(f"cycles must be >= 2 (cycle 1 is discarded), got {self.cycles}")
         if not 0 < self.command_dt_s <= self.half_period_s:
             raise ConfigError("command_dt_s must be in (0, half_period_s]")
+        if self.length_model not in ("jmm", "geometric"):
+            raise ConfigError(f"length_model must be 'jmm' or 'geometric', got {self.length_model!r}")
 
 
 @dataclass(frozen=True)
@@ -149,6 +161,14 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
     arm = SimulatedArm(arm_config, seed=config.seed)
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
     length_model = geo.motor_lengths
+    model_note = "geometric model + zero-posture offset"
+    if config.length_model == "jmm":
+        jmms = build_self_body_jmm(
+            arm, geo, config.self_body_samples, 3.0, config.seed, Path(config.cache_dir), progress=progress
+        )
+        length_model = lambda q: jmms.after.lengths(q, 30.0)  # noqa: E731 - paper: f_const = 30 N
+        model_note = f"self-body JMM h(θ, 30 N) trained on {len(jmms.data.theta)} samples"
+        arm.command(length_model(np.zeros(len(JOINT_NAMES))))  # back to θ = 0 by a command, never teleported
     sim0, wall0 = arm.sim_seconds, arm.wall_seconds
 
     sweeps = []
@@ -177,7 +197,7 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
         "design_error_mm_rms": design_error["rms"],
         "design_error_mm": design_error,
         "realtime_factor": realtime,
-        "length_model": "geometric model + zero-posture offset",
+        "length_model": model_note,
         "wall_time_s": time.perf_counter() - t_start,
         "seed": config.seed,
         "body_seed": config.body_seed,

@@ -28,7 +28,7 @@ def test_analyse_sweep_measures_known_loop():
 
 def test_short_run_writes_metrics_and_plots(tmp_path):
     """A 2-cycle, 2 s sweep shows a loop on E-p and writes metrics.json, trajectory and PNGs."""
-    cfg = HysteresisConfig(cycles=2, half_period_s=2.0, design_error_postures=50)
+    cfg = HysteresisConfig(cycles=2, half_period_s=2.0, design_error_postures=50, length_model="geometric")
     metrics = hysteresis.run(cfg, tmp_path, progress=False)
     saved = json.loads((tmp_path / "metrics.json").read_text())
     for key in ("max_tension_N", "slack_fraction", "design_error_mm_rms", "realtime_factor", "config"):
