@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -116,8 +117,16 @@ class SimArmConfig:
         return dataclasses.asdict(self)
 
 
-def build_true_model(config: SimArmConfig, design: Path = DESIGN_MJCF) -> mujoco.MjModel:
-    """Compile the true body: the design with seeded errors, muscle law, friction and scenario."""
+def build_true_model(
+    config: SimArmConfig,
+    design: Path = DESIGN_MJCF,
+    extend: Callable[[mujoco.MjSpec], None] | None = None,
+) -> mujoco.MjModel:
+    """Compile the true body: the design with seeded errors, muscle law, friction and scenario.
+
+    `extend(spec)` may add a scene around the arm (camera, desk, markers, massless attachments)
+    before compiling; it must not change the arm's joints, tendons or masses.
+    """
     spec = mujoco.MjSpec.from_file(str(design))
     rng = np.random.default_rng(config.body_seed)
     spec.option.timestep = config.timestep_s
@@ -160,6 +169,8 @@ def build_true_model(config: SimArmConfig, design: Path = DESIGN_MJCF) -> mujoco
     if config.torso_bend_deg != 0:
         a = np.deg2rad(config.torso_bend_deg) / 2.0  # forward bend: rotate about +y
         spec.body(_TORSO_ROOT).quat = [np.cos(a), 0.0, np.sin(a), 0.0]
+    if extend is not None:
+        extend(spec)
     return spec.compile()
 
 
@@ -174,14 +185,20 @@ class SimulatedArm:
     Args:
         config: physics, sensors and scenario (`SimArmConfig`).
         seed: seed of the sensor noise (independent of `config.body_seed`).
+        extend: optional scene builder `extend(spec)` (see `build_true_model`), e.g. the stamp scene.
     """
 
     joint_names: tuple[str, ...] = JOINT_NAMES
     muscle_names: tuple[str, ...] = MUSCLE_NAMES
 
-    def __init__(self, config: SimArmConfig | None = None, seed: int | None = 0) -> None:
+    def __init__(
+        self,
+        config: SimArmConfig | None = None,
+        seed: int | None = 0,
+        extend: Callable[[mujoco.MjSpec], None] | None = None,
+    ) -> None:
         self.config = config or SimArmConfig()
-        self.model = build_true_model(self.config)
+        self.model = build_true_model(self.config, extend=extend)
         self.data = mujoco.MjData(self.model)
         self._seed = seed
         self._nstep = max(1, round(self.config.control_dt_s / self.config.timestep_s))
