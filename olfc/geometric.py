@@ -10,6 +10,7 @@ Units: θ in rad, lengths in m; frames are the torso (= Pinocchio world) frame.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -66,6 +67,7 @@ class GeometricModel:
             ]
         )
         self.offset = np.zeros(len(MUSCLE_NAMES)) if offset is None else np.asarray(offset, float)
+        self._chain = _SerialChain.from_pinocchio(self.model, self._frame_ids)
 
     def __repr__(self) -> str:
         return f"GeometricModel(design={self.design.name!r}, offset_mm={np.round(self.offset * 1e3, 1)})"
@@ -81,15 +83,23 @@ class GeometricModel:
         return np.array([self.data.oMf[f].translation for f in self._frame_ids])
 
     def lengths(self, theta: np.ndarray) -> np.ndarray:
-        """h_geo(θ) [m]: (5,) → (10,) or batched (N, 5) → (N, 10)."""
+        """h_geo(θ) [m]: (5,) → (10,) or batched (N, 5) → (N, 10) (vectorised forward kinematics)."""
         theta = np.asarray(theta, dtype=float)
         batch = np.atleast_2d(theta)
-        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES)))
+        p = self._chain.site_positions(batch)  # (N, n_sites, 3)
         m, a, b = self._segments.T
-        for i, q in enumerate(batch):
-            p = self.site_positions(q)
-            np.add.at(out[i], m, np.linalg.norm(p[b] - p[a], axis=1))
+        seg = np.linalg.norm(p[:, b] - p[:, a], axis=2)  # (N, n_segments)
+        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES)))
+        np.add.at(out.T, m, seg.T)
         return out[0] if theta.ndim == 1 else out
+
+    def lengths_pinocchio(self, theta: np.ndarray) -> np.ndarray:
+        """h_geo(θ) for one posture (5,) through Pinocchio's own kinematics (reference for tests)."""
+        out = np.zeros(len(MUSCLE_NAMES))
+        m, a, b = self._segments.T
+        p = self.site_positions(theta)
+        np.add.at(out, m, np.linalg.norm(p[b] - p[a], axis=1))
+        return out
 
     def motor_lengths(self, theta: np.ndarray) -> np.ndarray:
         """h_geo(θ) + offset [m]: the motor lengths the design predicts for posture θ."""
@@ -112,3 +122,59 @@ class GeometricModel:
                 u = d / np.linalg.norm(d)
                 out[i, m] += u @ (jac[b] - jac[a])
         return out[0] if theta.ndim == 1 else out
+
+
+class _SerialChain:
+    """Vectorised forward kinematics of the design's serial chain of axis-aligned hinges.
+
+    Read from the Pinocchio model (joint placements, axes, site frames); positions in the torso
+    frame [m]. Pinocchio itself evaluates one posture per call, this evaluates N at once.
+    """
+
+    _AXES: ClassVar[dict[str, int]] = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+
+    def __init__(self, parents, placements, axes, site_joint, site_local) -> None:
+        self.parents, self.placements, self.axes = parents, placements, axes
+        self.site_joint, self.site_local = site_joint, site_local
+
+    @classmethod
+    def from_pinocchio(cls, model: pin.Model, frame_ids: list[int]) -> _SerialChain:
+        parents, placements, axes = [], [], []
+        for i in range(1, model.njoints):
+            name = model.joints[i].shortname()
+            if name not in cls._AXES:
+                raise OlfcError(f"joint {model.names[i]!r} is {name}; the design needs axis-aligned hinges")
+            parents.append(model.parents[i])
+            placements.append((model.jointPlacements[i].rotation.copy(), model.jointPlacements[i].translation.copy()))
+            axes.append(cls._AXES[name])
+        site_joint = np.array([model.frames[f].parentJoint for f in frame_ids])
+        site_local = [
+            (model.frames[f].placement.rotation.copy(), model.frames[f].placement.translation.copy()) for f in frame_ids
+        ]
+        return cls(parents, placements, axes, site_joint, site_local)
+
+    def joint_frames(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """World rotation (N, 3, 3) and position (N, 3) of every joint frame (index 0 = universe)."""
+        n = q.shape[0]
+        frames = [(np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3)))]
+        for j, (parent, (R_pj, p_pj), axis) in enumerate(zip(self.parents, self.placements, self.axes, strict=True)):
+            R_p, p_p = frames[parent]
+            c, s = np.cos(q[:, j]), np.sin(q[:, j])
+            R_axis = np.zeros((n, 3, 3))
+            i1, i2 = [k for k in range(3) if k != axis]
+            R_axis[:, axis, axis] = 1.0
+            R_axis[:, i1, i1], R_axis[:, i2, i2] = c, c
+            sign = 1.0 if axis != 1 else -1.0  # Ry has the sine signs swapped
+            R_axis[:, i1, i2], R_axis[:, i2, i1] = -sign * s, sign * s
+            R_joint = R_p @ R_pj
+            frames.append((R_joint @ R_axis, p_p + R_p @ p_pj))
+        return frames
+
+    def site_positions(self, q: np.ndarray) -> np.ndarray:
+        """Site positions (N, n_sites, 3) [m] at postures q (N, 5)."""
+        frames = self.joint_frames(q)
+        out = np.empty((q.shape[0], len(self.site_local), 3))
+        for k, (joint, (_, p_local)) in enumerate(zip(self.site_joint, self.site_local, strict=True)):
+            R, p = frames[joint]
+            out[:, k] = p + R @ p_local
+        return out

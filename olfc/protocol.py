@@ -3,7 +3,7 @@
 An episode: the start posture is reached by a feed-forward command (never teleported; hysteresis
 depends on the path), then N_trial = 0 is the feed-forward move l_ref = h(θ_ref, f_const), then
 N_trial^max feedback steps l_ref ← l_ref + guard(Δl). The error is ‖θ_ref − θ_cur‖₂ over the five
-joints. An optional learner observes each executed feedback command as (θ, θ', Δl).
+joints. An optional learner observes each executed feedback command as (θ, θ', Δl, f).
 
 Random start postures are drawn uniformly from `START_RANGE_DEG`, a box around the paper's θ_0 well
 inside the joint limits (30° from θ_0 per joint; E-p −100…−20°).
@@ -47,7 +47,9 @@ START_RANGE_DEG: np.ndarray = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], 
 class TransitionObserver(Protocol):
     """Anything that learns from executed commands (the online learner)."""
 
-    def observe(self, theta: np.ndarray, theta_next: np.ndarray, delta_length: np.ndarray) -> None: ...
+    def observe(
+        self, theta: np.ndarray, theta_next: np.ndarray, delta_length: np.ndarray, tension: np.ndarray
+    ) -> object: ...
 
 
 @dataclass(frozen=True)
@@ -187,6 +189,7 @@ def run_episode(
     `start_feedforward` reaches the start posture (default: `feedforward`).
     """
     guard = SafetyGuard(config.c_length_m)
+    controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:
         raise OlfcError("run_episode needs a feed-forward model to reach the start posture")
@@ -208,14 +211,14 @@ def run_episode(
         if stop is not None:
             records.append(records[-1])
             continue
-        theta_before = _theta(state)
+        theta_before, tension_before = _theta(state), state.tension
         outcome = guard.execute(body, state, controller.delta_length(state, theta_ref), config.command_duration_s)
         state = outcome.state
         peak = max(peak, float(state.tension.max()))
         if outcome.stopped:
             stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
         elif learner is not None:
-            learner.observe(theta_before, _theta(state), outcome.executed_delta)
+            learner.observe(theta_before, _theta(state), outcome.executed_delta, tension_before)
         records.append(state)
     thetas = np.array([_theta(s) for s in records])
     return EpisodeResult(

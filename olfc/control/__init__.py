@@ -3,6 +3,8 @@
 from olfc.control.base import FeedbackController
 from olfc.control.basic import BasicFeedback, GeometricFeedback
 from olfc.control.safety import GuardedOutcome, SafetyGuard, UnsafeCommandError
+from olfc.control.type_a import TypeAController
+from olfc.control.type_b import TypeBController
 
 __all__ = [
     "BasicFeedback",
@@ -10,5 +12,7 @@ __all__ = [
     "GeometricFeedback",
     "GuardedOutcome",
     "SafetyGuard",
+    "TypeAController",
+    "TypeBController",
     "UnsafeCommandError",
 ]

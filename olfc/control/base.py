@@ -25,6 +25,9 @@ class FeedbackController(ABC):
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         """Δl [m], (10,)."""
 
+    def reset(self) -> None:  # noqa: B027 - optional hook, most controllers are stateless
+        """Called by the protocol at the start of every episode (stateful controllers clear memory)."""
+
     @staticmethod
     def current_theta(state: BodyState) -> np.ndarray:
         """θ_cur [rad] of a state; a clear error for a body without joint sensors."""

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from olfc.errors import OlfcError
-from olfc.experiments import bfc, hysteresis
+from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, report_all, situations, structures
 from olfc.experiments.report import to_jsonable
 
 __all__ = ["EXPERIMENTS", "main"]
@@ -31,6 +31,24 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
         bfc.run,
         "paper Fig. 4: basic feedback control before/after training the JMM on sensor data",
     ),
+    "structures": (
+        structures.StructuresConfig,
+        structures.run,
+        "paper Figs. 6-7: Type A vs Type B (and variants) before, during and after online learning, with noise",
+    ),
+    "losses": (losses.LossesConfig, losses.run, "paper Fig. 8: Type B with losses L0, L1, L2 after learning"),
+    "situations": (
+        situations.SituationsConfig,
+        situations.run,
+        "paper Fig. 9: learned Type B with 3.6 kg in the hand and the torso bent 45 deg",
+    ),
+    "quantitative": (
+        quantitative.QuantitativeConfig,
+        quantitative.run,
+        "finding 7: 5 random targets before/after 20 random-to-random learning episodes",
+    ),
+    "bench": (bench.BenchConfig, bench.run, "median Type B solve, online update, Type A and BFC step times [ms]"),
+    "all": (report_all.AllConfig, report_all.run, "every experiment into one folder with report.md"),
 }
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["ScaledMLP", "fit"]
+__all__ = ["NumpyMLP", "ScaledMLP", "fit"]
 
 
 class ScaledMLP(nn.Module):
@@ -67,6 +67,15 @@ class ScaledMLP(nn.Module):
         """Standardise targets the same way the outputs are."""
         return (y - self.out_mean) / self.out_std
 
+    def numpy_params(self) -> NumpyMLP:
+        """A float64 NumPy copy of the weights for fast small-batch evaluation (see `NumpyMLP`)."""
+        linears = [m for m in self.net if isinstance(m, nn.Linear)]
+        return NumpyMLP(
+            [m.weight.detach().double().numpy() for m in linears],
+            [m.bias.detach().double().numpy() for m in linears],
+            *(getattr(self, k).double().numpy() for k in ("in_mean", "in_std", "out_mean", "out_std")),
+        )
+
     def set_scaling(self, x: np.ndarray, y: np.ndarray) -> None:
         """Fit input/output scaling to data x (N, n_in), y (N, n_out)."""
         for name, v in (("in", x), ("out", y)):
@@ -107,3 +116,32 @@ def fit(
             loss_value = float(loss.detach())
         sched.step()
     return loss_value
+
+
+class NumpyMLP:
+    """The same function as a `ScaledMLP` in NumPy float64, with a hand-written input gradient.
+
+    For tiny batches (the Type B line search evaluates 1 + 10 inputs per round) NumPy is several
+    times faster than torch's autograd; tests check both against finite differences.
+    """
+
+    def __init__(self, weights, biases, in_mean, in_std, out_mean, out_std) -> None:
+        self.weights, self.biases = weights, biases
+        self.in_mean, self.in_std, self.out_mean, self.out_std = in_mean, in_std, out_mean, out_std
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """y (K, n_out) for x (K, n_in) in physical units, and the hidden activations."""
+        h = (x - self.in_mean) / self.in_std
+        acts = []
+        for W, b in zip(self.weights[:-1], self.biases[:-1], strict=True):
+            h = 1.0 / (1.0 + np.exp(-(h @ W.T + b)))
+            acts.append(h)
+        out = h @ self.weights[-1].T + self.biases[-1]
+        return out * self.out_std + self.out_mean, acts
+
+    def input_gradient(self, acts: list[np.ndarray], grad_y: np.ndarray) -> np.ndarray:
+        """∂(Σ grad_y · y)/∂x (K, n_in) given the activations of `forward` and ∂L/∂y (K, n_out)."""
+        g = (grad_y * self.out_std) @ self.weights[-1]
+        for W, h in zip(reversed(self.weights[:-1]), reversed(acts), strict=True):
+            g = (g * h * (1.0 - h)) @ W
+        return g / self.in_std

@@ -30,8 +30,8 @@ class Recorder:
     def __init__(self):
         self.seen = []
 
-    def observe(self, theta, theta_next, delta_length):
-        self.seen.append((theta, theta_next, delta_length))
+    def observe(self, theta, theta_next, delta_length, tension):
+        self.seen.append((theta, theta_next, delta_length, tension))
 
 
 def test_fake_body_implements_protocol():

@@ -1,0 +1,174 @@
+"""OLFC with a Type B network: find Δl whose predicted transition h_B(θ_cur, Δl) reaches θ_ref.
+
+Start from Δl_geo = h_geo(θ_ref) − h_geo(θ_cur); repeat N_update times: θ_pred = h_B(θ_cur, Δl),
+g = ∂L/∂Δl by backpropagation, try N_batch step sizes γ evenly over [0, γ_max] in one batched
+forward pass and keep the candidate with the lowest loss (γ = 0 is a candidate, so the loss never
+rises). Step direction: `step="normalized"` uses Δl − γ·g/‖g‖ (γ is a length, dimensionally
+sound; the default); `step="paper"` uses Δl[mm] − γ·∂L/∂Δl[mm] literally.
+
+Variant `fallback_on_stall` (beyond the paper): when the measured error did not fall by at least
+`stall_ratio` since the previous trial of the episode, take the basic-feedback step Δl_geo instead
+(the learned model is then known to be wrong here, and BFC keeps converging where it stalls).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from olfc.body import BodyState
+from olfc.control.base import FeedbackController
+from olfc.control.losses import ALPHA_PAPER_PER_MM, LOSSES, loss_value
+from olfc.errors import ConfigError
+from olfc.geometric import GeometricModel
+from olfc.networks.transition import TypeBNetwork
+
+__all__ = ["TypeBController"]
+
+
+class TypeBController(FeedbackController):
+    """Type B input optimisation. γ_max in m (paper 10 mm)."""
+
+    name = "TypeB"
+
+    def __init__(
+        self,
+        network: TypeBNetwork,
+        geo: GeometricModel,
+        loss: str = "L0",
+        n_update: int = 10,
+        n_batch: int = 10,
+        gamma_max: float = 0.01,
+        alpha_per_mm: float = ALPHA_PAPER_PER_MM,
+        step: str = "normalized",
+        fallback_on_stall: bool = False,
+        stall_ratio: float = 0.8,
+    ) -> None:
+        if loss not in LOSSES:
+            raise ConfigError(f"unknown loss {loss!r}; choose one of {LOSSES}")
+        if step not in ("normalized", "paper"):
+            raise ConfigError(f"step must be 'normalized' or 'paper', got {step!r}")
+        self.network, self.geo, self.loss = network, geo, loss
+        self.n_update, self.n_batch, self.gamma_max = n_update, n_batch, gamma_max
+        self.alpha_per_mm, self.step = alpha_per_mm, step
+        self.fallback_on_stall, self.stall_ratio = fallback_on_stall, stall_ratio
+        self._gammas = torch.linspace(0.0, gamma_max, n_batch, dtype=torch.float32)
+        self._last_error: float | None = None
+        self.fallbacks = 0
+
+    def __repr__(self) -> str:
+        return (
+            f"TypeBController(loss={self.loss}, n_update={self.n_update}, n_batch={self.n_batch}, "
+            f"gamma_max_mm={self.gamma_max * 1e3:.0f}, step={self.step}, fallback={self.fallback_on_stall})"
+        )
+
+    def reset(self) -> None:
+        self._last_error = None
+
+    def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
+        theta = self.current_theta(state)
+        theta_ref = np.asarray(theta_ref, float)
+        dl_geo = self.geo.lengths(theta_ref) - self.geo.lengths(theta)
+        error = float(np.linalg.norm(theta_ref - theta))
+        stalled = self._last_error is not None and error > self.stall_ratio * self._last_error
+        self._last_error = error
+        if self.fallback_on_stall and stalled:
+            self.fallbacks += 1
+            return dl_geo
+        return self.solve(theta, state.tension, theta_ref, dl_geo)[0]
+
+    def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
+        """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path)."""
+        net = self.network
+        mlp = net.mlp.numpy_params()
+        prefix = np.concatenate([theta, net.context_features(np.asarray(tension, float))])
+        n_pre = prefix.shape[0]
+        gammas = self._gammas.double().numpy()
+        dl = np.asarray(dl_init, float)[None]
+        best = float("nan")
+        for _ in range(self.n_update):
+            x = np.concatenate([prefix[None], dl], axis=1)
+            y, acts = mlp.forward(x)
+            pred = theta + y if net.residual else y
+            diff = pred - theta_ref
+            l0 = float(np.linalg.norm(diff))
+            grad_y = diff / max(l0, 1e-12)
+            g = mlp.input_gradient(acts, grad_y)[0, n_pre:] + self._penalty_gradient(dl[0])
+            if self.step == "normalized":
+                direction = g / (np.linalg.norm(g) + 1e-12)
+            else:  # paper: Δl[mm] ← Δl[mm] − γ[mm]·∂L/∂Δl[mm]  ⇔  Δl[m] ← Δl[m] − γ[m]·g[m]/1000
+                direction = g * 1e-3
+            cands = dl - gammas[:, None] * direction
+            xc = np.concatenate([np.broadcast_to(prefix, (len(cands), n_pre)), cands], axis=1)
+            yc, _ = mlp.forward(xc)
+            predc = theta + yc if net.residual else yc
+            losses = self._loss_np(predc, theta_ref, cands)
+            k = int(np.argmin(losses))
+            dl, best = cands[k : k + 1], float(losses[k])
+        out = dl[0]
+        if not np.all(np.isfinite(out)):
+            from olfc.errors import OlfcError
+
+            raise OlfcError("Type B optimisation produced NaN/inf Δl (network output is broken)")
+        return out, best
+
+    def _loss_np(self, pred: np.ndarray, theta_ref: np.ndarray, dl: np.ndarray) -> np.ndarray:
+        l0 = np.linalg.norm(pred - theta_ref, axis=-1)
+        alpha = self.alpha_per_mm * 1e3
+        if self.loss == "L1":
+            return l0 + alpha * np.linalg.norm(dl, axis=-1)
+        if self.loss == "L2":
+            return l0 + alpha * np.linalg.norm(np.minimum(dl, 0.0), axis=-1)
+        return l0
+
+    def _penalty_gradient(self, dl: np.ndarray) -> np.ndarray:
+        alpha = self.alpha_per_mm * 1e3
+        if self.loss == "L1":
+            return alpha * dl / max(float(np.linalg.norm(dl)), 1e-12)
+        if self.loss == "L2":
+            neg = np.minimum(dl, 0.0)
+            return alpha * neg / max(float(np.linalg.norm(neg)), 1e-12)
+        return np.zeros_like(dl)
+
+    def loss_and_gradient_torch(self, theta, tension, theta_ref, dl):
+        """Reference: loss and ∂L/∂Δl [1/m] by torch autograd at one Δl (10,)."""
+        net = self.network
+        th = torch.as_tensor(theta, dtype=torch.float64)
+        ref = torch.as_tensor(theta_ref, dtype=torch.float64)
+        ctx = torch.as_tensor(net.context_features(np.asarray(tension, float)), dtype=torch.float64)
+        d = torch.as_tensor(np.asarray(dl, float)[None], dtype=torch.float64).requires_grad_(True)
+        net.mlp.double()
+        try:
+            loss = loss_value(self.loss, net.predict_theta(th, ctx, d), ref, d, self.alpha_per_mm)[0]
+            (g,) = torch.autograd.grad(loss, d)
+        finally:
+            net.mlp.float()
+        return float(loss.detach()), g.numpy()[0]
+
+    def solve_torch(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
+        """The same optimisation with torch autograd (slower; kept as the reference implementation)."""
+        net = self.network
+        th = torch.as_tensor(theta, dtype=torch.float32)
+        ref = torch.as_tensor(theta_ref, dtype=torch.float32)
+        ctx = torch.as_tensor(net.context_features(np.asarray(tension, float)), dtype=torch.float32)
+        dl = torch.as_tensor(dl_init, dtype=torch.float32)[None]
+        best = float("nan")
+        for _ in range(self.n_update):
+            dl = dl.detach().requires_grad_(True)
+            loss = loss_value(self.loss, net.predict_theta(th, ctx, dl), ref, dl, self.alpha_per_mm)[0]
+            (g,) = torch.autograd.grad(loss, dl)
+            with torch.no_grad():
+                if self.step == "normalized":
+                    direction = g / (torch.linalg.vector_norm(g) + 1e-12)
+                else:  # paper: Δl[mm] ← Δl[mm] − γ[mm]·∂L/∂Δl[mm]  ⇔  Δl[m] ← Δl[m] − γ[m]·g[m]/1000
+                    direction = g * 1e-3
+                cands = dl - self._gammas[:, None] * direction
+                losses = loss_value(self.loss, net.predict_theta(th, ctx, cands), ref, cands, self.alpha_per_mm)
+                k = int(torch.argmin(losses))
+                dl, best = cands[k : k + 1], float(losses[k])
+        out = dl.detach().double().numpy()[0]
+        if not np.all(np.isfinite(out)):
+            from olfc.errors import OlfcError
+
+            raise OlfcError("Type B optimisation produced NaN/inf Δl (network output is broken)")
+        return out, best

@@ -1,0 +1,70 @@
+"""Benchmark `bench`: median time of a Type B Δl solve, an online update, a Type A and a BFC step.
+
+Timings are measured here and reported, never asserted in tests. Each figure is the median over
+`calls` calls at random postures of the start box (CPU, torch with one thread).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from olfc.body import BodyState
+from olfc.experiments.olfc_common import bfc_controller, make_learned
+from olfc.experiments.report import write_metrics
+from olfc.geometric import GeometricModel
+from olfc.protocol import draw_starts
+
+__all__ = ["BenchConfig", "run"]
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    seed: int = field(default=0, metadata={"help": "seed of the random postures"})
+    body_seed: int = field(default=0, metadata={"help": "unused by the timings; recorded"})
+    calls: int = field(default=200, metadata={"help": "calls per timing (>= 100)"})
+    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+
+
+def _median_ms(fn, args_list) -> float:
+    times = []
+    for args in args_list:
+        t = time.perf_counter()
+        fn(*args)
+        times.append((time.perf_counter() - t) * 1e3)
+    return float(np.median(times))
+
+
+def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
+    rng = np.random.default_rng(config.seed)
+    geo = GeometricModel()
+    n = max(100, config.calls)
+    thetas, refs = draw_starts(rng, n), draw_starts(rng, n)
+    states = [
+        BodyState(t, np.zeros(10), rng.uniform(0, 100, 10), np.zeros(10), 0.0, np.zeros(10, bool)) for t in thetas
+    ]
+    b = make_learned("B", geo, Path(config.cache_dir), config.seed, progress=progress)
+    a = make_learned("A", geo, Path(config.cache_dir), config.seed, progress=progress)
+    bt = make_learned("B_tension", geo, Path(config.cache_dir), config.seed, progress=progress)
+    bfc = bfc_controller(geo)
+    for k in range(b.learner.config.n_thre + 1):  # fill the store past N_thre
+        b.learner.store.add(thetas[k], refs[k], rng.normal(0, 0.01, 10), states[k].tension)
+    cases = list(zip(states, refs, strict=True))
+    metrics = {
+        "experiment": "bench",
+        "type_b_solve_ms": _median_ms(b.controller.delta_length, cases),
+        "type_b_tension_solve_ms": _median_ms(bt.controller.delta_length, cases),
+        "type_a_step_ms": _median_ms(a.controller.delta_length, cases),
+        "bfc_step_ms": _median_ms(bfc.delta_length, cases),
+        "online_update_ms": _median_ms(b.learner.update, [()] * n),
+        "calls": n,
+        "torch_threads": __import__("torch").get_num_threads(),
+        "seed": config.seed,
+        "config": dataclasses.asdict(config),
+    }
+    write_metrics(Path(out_dir), metrics)
+    return metrics

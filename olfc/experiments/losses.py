@@ -1,0 +1,111 @@
+"""Experiment `losses` (paper Fig. 8, finding 5): Type B with L0, L1 and L2 after online learning.
+
+For each loss, on a fresh arm: learn over `n_learn` episodes (Graph_raw(θ_ref, 5, n_learn)) with
+that loss in the controller, freeze, then Graph_ave(θ_ref, n_trial_eval, n_eval). Reports the error
+and the tension norm ‖f‖₂ per trial (mean and variance over starts), with BFC for reference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from olfc.control.losses import LOSSES
+from olfc.experiments.common import make_arm
+from olfc.experiments.olfc_common import bfc_controller, make_learned
+from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
+
+__all__ = ["LossesConfig", "run"]
+
+
+@dataclass(frozen=True)
+class LossesConfig:
+    seed: int = field(default=0, metadata={"help": "seed of starts and learning batches"})
+    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
+    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+    variant: str = field(default="B", metadata={"help": "Type B variant whose loss is changed"})
+    n_learn: int = field(default=10, metadata={"help": "learning episodes"})
+    n_eval: int = field(default=5, metadata={"help": "evaluation starts"})
+    n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode (paper: 5)"})
+    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+
+    def __post_init__(self) -> None:
+        parse_target_deg(self.target_deg)
+
+
+def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
+    out_dir = Path(out_dir)
+    t0 = time.perf_counter()
+    arm, geo = make_arm(config.body_seed, config.seed)
+    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
+    rng = np.random.default_rng(config.seed)
+    eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
+    eval_proto = ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval)
+    learn_proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.n_learn)
+    bfc = run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto)
+    metrics: dict = {"experiment": "losses", "BFC": bfc.summary()}
+    for loss in tqdm(LOSSES, desc="losses", disable=not progress):
+        arm, geo = make_arm(config.body_seed, config.seed)
+        lc = make_learned(config.variant, geo, Path(config.cache_dir), config.seed, loss=loss, progress=progress)
+        during = run_graph(
+            arm,
+            lc.controller,
+            theta_ref,
+            learn_starts,
+            geo.motor_lengths,
+            learn_proto,
+            lc.learner,
+            progress=progress,
+            desc=f"{loss} learning",
+        )
+        lc.learner.frozen = True
+        after = run_graph(
+            arm,
+            lc.controller,
+            theta_ref,
+            eval_starts,
+            geo.motor_lengths,
+            eval_proto,
+            progress=progress,
+            desc=f"{loss} after",
+        )
+        s = after.summary()
+        metrics[loss] = {**s, "during": {"raw_deg": during.raw_deg, "tension_norm_N": during.tension_norm_raw_N}}
+    metrics.update(
+        {
+            "target_deg": np.rad2deg(theta_ref),
+            "alpha_paper_rad_per_mm": 0.0003,
+            "runtime_s": time.perf_counter() - t0,
+            "seed": config.seed,
+            "body_seed": config.body_seed,
+            "config": dataclasses.asdict(config),
+        }
+    )
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for key in (*LOSSES, "BFC"):
+        r = metrics[key]
+        style = "k:" if key == "BFC" else "-o"
+        axes[0].plot(r["mean_deg"], style, label=key)
+        axes[1].errorbar(
+            np.arange(len(r["tension_norm_N"])),
+            r["tension_norm_N"],
+            yerr=np.sqrt(r["tension_norm_var_N2"]),
+            label=key,
+            capsize=2,
+        )
+    axes[0].set_ylabel("mean ‖θ_ref − θ_cur‖₂ [deg]")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("mean ‖f‖₂ [N] (± std)")
+    for ax in axes:
+        ax.set_xlabel("N_trial")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend()
+    save_figure(fig, out_dir, "losses.png")
+    write_metrics(out_dir, metrics)
+    return metrics

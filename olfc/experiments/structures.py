@@ -1,0 +1,170 @@
+"""Experiment `structures` (paper Fig. 6–7, findings 3 and 4): Type A vs Type B, and variants.
+
+For every variant, on a fresh arm (same body and seed, so the same starts):
+- `before`: Graph_ave(θ_ref, 10, n_eval) with the pretrained network, no learning;
+- `during`: Graph_raw(θ_ref, 5, n_learn) with online learning on (the paper's Fig. 6 top);
+- `after`: Graph_ave(θ_ref, 10, n_eval) with the learned network frozen (the paper's 5 trials are
+  the first 6 entries; trials 6..10 show whether the method stalls);
+- `noise`: the same learning with U[0, 5 mm) added to the stored Δl, then `noise.after`.
+BFC (geometric) runs on the same evaluation starts. `episodes_to_converge`: the first learning
+episode (1-based) whose last error is ≤ `converge_deg`, or None.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from olfc.experiments.common import make_arm
+from olfc.experiments.olfc_common import VARIANT_DESCRIPTIONS, VARIANTS, bfc_controller, first_below, make_learned
+from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
+
+__all__ = ["StructuresConfig", "run"]
+
+
+@dataclass(frozen=True)
+class StructuresConfig:
+    seed: int = field(default=0, metadata={"help": "seed of starts, learning batches and noise"})
+    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
+    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+    variants: str = field(default=",".join(VARIANTS), metadata={"help": f"comma list from {','.join(VARIANTS)}"})
+    n_learn: int = field(default=10, metadata={"help": "learning episodes (random starts), paper: 10"})
+    n_trial_learn: int = field(default=5, metadata={"help": "feedback steps per learning episode, paper: 5"})
+    n_eval: int = field(default=5, metadata={"help": "evaluation starts, paper: 5"})
+    n_trial_eval: int = field(default=10, metadata={"help": "feedback steps per evaluation episode"})
+    noise_mm: float = field(default=5.0, metadata={"help": "upper bound of the uniform noise on stored Δl [mm]"})
+    with_noise: bool = field(default=True, metadata={"help": "also run the noisy-learning comparison"})
+    converge_deg: float = field(default=2.0, metadata={"help": "threshold of episodes_to_converge [deg]"})
+    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+
+    def __post_init__(self) -> None:
+        parse_target_deg(self.target_deg)
+        from olfc.errors import ConfigError
+
+        bad = [v for v in self.variant_list() if v not in VARIANTS]
+        if bad:
+            raise ConfigError(f"unknown variants {bad}; choose from {list(VARIANTS)}")
+
+    def variant_list(self) -> list[str]:
+        return [v.strip() for v in self.variants.split(",") if v.strip()]
+
+
+def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
+    out_dir = Path(out_dir)
+    t0 = time.perf_counter()
+    arm, geo = make_arm(config.body_seed, config.seed)
+    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
+    rng = np.random.default_rng(config.seed)
+    eval_starts = draw_starts(rng, config.n_eval)
+    learn_starts = draw_starts(rng, config.n_learn)
+    eval_proto = ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval)
+    learn_proto = ProtocolConfig(n_trial_max=config.n_trial_learn, n_rand_max=config.n_learn)
+    cache = Path(config.cache_dir)
+
+    bfc = run_graph(
+        arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="BFC"
+    )
+    metrics: dict = {"experiment": "structures", "BFC": bfc.summary()}
+    variants = config.variant_list()
+    for variant in tqdm(variants, desc="variants", disable=not progress):
+        res: dict = {"description": VARIANT_DESCRIPTIONS[variant]}
+        runs = [("clean", 0.0)] + ([("noise", config.noise_mm * 1e-3)] if config.with_noise else [])
+        for label, noise in runs:
+            arm, geo = make_arm(config.body_seed, config.seed)
+            lc = make_learned(variant, geo, cache, config.seed, noise_m=noise, progress=progress)
+            ff = geo.motor_lengths
+            t_learn = time.perf_counter()
+            if label == "clean":
+                before = run_graph(
+                    arm,
+                    lc.controller,
+                    theta_ref,
+                    eval_starts,
+                    ff,
+                    eval_proto,
+                    progress=progress,
+                    desc=f"{variant} before",
+                )
+                res["before"] = before.summary()
+            during = run_graph(
+                arm,
+                lc.controller,
+                theta_ref,
+                learn_starts,
+                ff,
+                learn_proto,
+                lc.learner,
+                progress=progress,
+                desc=f"{variant} learning{' (noise)' if noise else ''}",
+            )
+            learn_s = time.perf_counter() - t_learn
+            lc.learner.frozen = True
+            after = run_graph(
+                arm, lc.controller, theta_ref, eval_starts, ff, eval_proto, progress=progress, desc=f"{variant} after"
+            )
+            if label == "clean":
+                res["during"] = {"raw_deg": during.raw_deg, **during.summary()}
+                res["after"] = after.summary()
+                res["episodes_to_converge"] = first_below(during.raw_deg[:, -1], config.converge_deg)
+                res["samples_stored"] = len(lc.learner.store)
+                res["updates"] = lc.learner.updates
+                res["learning_wall_s"] = learn_s
+                if hasattr(lc.controller, "fallbacks"):
+                    res["fallback_steps"] = lc.controller.fallbacks
+            else:
+                res["noise"] = {"during": {"raw_deg": during.raw_deg}, "after": after.summary()}
+        res["never_worse_than_BFC"] = bool(np.all(res["after"]["mean_deg"][1:] <= bfc.mean_deg[1:] + 1e-9))
+        res["peak_tension_at_or_below_BFC"] = bool(res["after"]["peak_tension_N"] <= bfc.summary()["peak_tension_N"])
+        metrics[variant] = res
+    metrics.update(
+        {
+            "target_deg": np.rad2deg(theta_ref),
+            "eval_starts_deg": np.rad2deg(eval_starts),
+            "learn_starts_deg": np.rad2deg(learn_starts),
+            "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
+            "runtime_s": time.perf_counter() - t0,
+            "seed": config.seed,
+            "body_seed": config.body_seed,
+            "config": dataclasses.asdict(config),
+        }
+    )
+    _plot(out_dir, metrics, variants)
+    write_metrics(out_dir, metrics)
+    return metrics
+
+
+def _plot(out_dir: Path, m: dict, variants: list[str]) -> None:
+    n = len(variants)
+    fig, axes = plt.subplots(2, n, figsize=(3.6 * n, 7), squeeze=False)
+    for i, v in enumerate(variants):
+        raw = np.asarray(m[v]["during"]["raw_deg"])
+        ax = axes[0, i]
+        for k, row in enumerate(raw):
+            ax.plot(row, color=plt.cm.viridis(k / max(1, len(raw) - 1)), lw=1)
+        ax.set_title(f"{v}: during learning")
+        ax.set_yscale("log")
+        ax.set_xlabel("N_trial")
+        ax = axes[1, i]
+        for key, style in (("before", "C0"), ("after", "C1")):
+            mean = np.asarray(m[v][key]["mean_deg"])
+            ax.errorbar(
+                np.arange(len(mean)), mean, yerr=np.sqrt(m[v][key]["var_deg2"]), color=style, label=key, capsize=2
+            )
+        if "noise" in m[v]:
+            ax.plot(m[v]["noise"]["after"]["mean_deg"], "C3--", label="after, noisy learning")
+        ax.plot(m["BFC"]["mean_deg"], "k:", label="BFC")
+        ax.set_yscale("log")
+        ax.set_xlabel("N_trial")
+        ax.set_title(f"{v}: peak {m[v]['after']['peak_tension_N']:.0f} N")
+        ax.legend(fontsize=7)
+    axes[0, 0].set_ylabel("‖θ_ref − θ_cur‖₂ [deg] (each episode)")
+    axes[1, 0].set_ylabel("mean ± std over starts [deg]")
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3, which="both")
+    save_figure(fig, out_dir, "structures.png")

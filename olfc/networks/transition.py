@@ -1,0 +1,190 @@
+"""Transition networks of OLFC: Type A Δl = h_A(θ_cur, θ_ref) and Type B θ_ref = h_B(θ_cur, Δl).
+
+Both learn the same thing from the same samples, a transition (θ, θ', Δl, f): the body at rest at
+θ under tensions f, commanded l_ref ← l_ref + Δl, came to rest at θ'. Type A maps the transition's
+two postures to the length change; Type B maps a posture and a length change to where the body
+goes. Type B variants (beyond the paper) add a context input — the tensions f (the friction state
+shows in them) or the taut/slack mask from f — or predict the change θ' − θ instead of θ'.
+
+Networks are `ScaledMLP`s (paper: 5 layers in, 40, 20, 20, out, Sigmoid) in SI units: θ [rad],
+Δl [m], f [N].
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from olfc.errors import OlfcError
+from olfc.networks.checkpoint import load_network, save_network
+from olfc.networks.mlp import ScaledMLP
+
+__all__ = ["CONTEXTS", "TransitionBatch", "TransitionNetwork", "TypeANetwork", "TypeBNetwork", "network_from_kind"]
+
+#: Context inputs a Type B network can take besides θ and Δl.
+CONTEXTS = ("none", "tension", "slack")
+_SLACK_N = 1.0  # a muscle below this tension counts as slack [N]
+
+
+@dataclass(frozen=True)
+class TransitionBatch:
+    """Transitions as arrays: θ (N, 5) [rad], θ' (N, 5) [rad], Δl (N, 10) [m], f (N, 10) [N]."""
+
+    theta: np.ndarray
+    theta_next: np.ndarray
+    delta_length: np.ndarray
+    tension: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.theta)
+
+    def take(self, idx: np.ndarray) -> TransitionBatch:
+        return TransitionBatch(self.theta[idx], self.theta_next[idx], self.delta_length[idx], self.tension[idx])
+
+    @staticmethod
+    def concat(batches: list[TransitionBatch]) -> TransitionBatch:
+        return TransitionBatch(
+            *(
+                np.concatenate([getattr(b, k) for b in batches])
+                for k in ("theta", "theta_next", "delta_length", "tension")
+            )
+        )
+
+
+class TransitionNetwork(ABC):
+    """A network learning transitions; subclasses define inputs and targets."""
+
+    kind: str
+
+    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3) -> None:
+        self.mlp = mlp
+        self.lr = lr
+        self.optimizer = torch.optim.Adam(self.mlp.parameters(), lr=lr)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(kind={self.kind!r}, {self.mlp!r})"
+
+    @abstractmethod
+    def inputs_targets(self, batch: TransitionBatch) -> tuple[np.ndarray, np.ndarray]:
+        """Network inputs (N, n_in) and targets (N, n_out) of a batch, physical units."""
+
+    @abstractmethod
+    def target_from_output(self, batch: TransitionBatch, output: np.ndarray) -> TransitionBatch:
+        """The batch with its target field replaced by the network's output (for N_const samples)."""
+
+    def predict_batch(self, batch: TransitionBatch) -> np.ndarray:
+        x, _ = self.inputs_targets(batch)
+        with torch.no_grad():
+            out = self.mlp(torch.as_tensor(x, dtype=torch.float32)).double().numpy()
+        if not np.all(np.isfinite(out)):
+            raise OlfcError(f"the {self.kind} network produced NaN/inf; its weights or inputs are broken")
+        return out
+
+    def train_steps(self, batch: TransitionBatch, epochs: int) -> float:
+        """`epochs` Adam steps on the whole batch (MSE on scaled targets); returns the last loss."""
+        x, y = self.inputs_targets(batch)
+        xt = torch.as_tensor(x, dtype=torch.float32)
+        yt = self.mlp.scale_target(torch.as_tensor(y, dtype=torch.float32))
+        loss_value = float("nan")
+        for _ in range(epochs):
+            loss = torch.mean((self.mlp.forward_scaled(xt) - yt) ** 2)
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+            loss_value = float(loss.detach())
+        return loss_value
+
+    def save(self, path: Path, extra: dict | None = None) -> Path:
+        return save_network(self.mlp, path, self.kind, {**self.describe(), **(extra or {})})
+
+    def describe(self) -> dict:
+        return {}
+
+
+class TypeANetwork(TransitionNetwork):
+    """Type A: Δl = h_A(θ_cur, θ_ref), 10 → 10."""
+
+    kind = "A"
+
+    @classmethod
+    def create(cls, hidden=(40, 20, 20), lr: float = 3e-3) -> TypeANetwork:
+        return cls(ScaledMLP(10, 10, hidden), lr)
+
+    def inputs_targets(self, batch):
+        return np.concatenate([batch.theta, batch.theta_next], axis=1), batch.delta_length
+
+    def target_from_output(self, batch, output):
+        return TransitionBatch(batch.theta, batch.theta_next, output, batch.tension)
+
+    def delta_length(self, theta_cur: np.ndarray, theta_ref: np.ndarray) -> np.ndarray:
+        """Δl [m], (10,)."""
+        b = TransitionBatch(theta_cur[None], theta_ref[None], np.zeros((1, 10)), np.zeros((1, 10)))
+        return self.predict_batch(b)[0]
+
+
+class TypeBNetwork(TransitionNetwork):
+    """Type B: θ' = h_B(θ_cur, [context,] Δl), (15 | 25) → 5.
+
+    Args:
+        context: "none" (the paper), "tension" (f as input) or "slack" (taut/slack mask from f).
+        residual: predict θ' − θ and add θ (a variant) instead of θ' itself.
+    """
+
+    kind = "B"
+
+    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3, context: str = "none", residual: bool = False) -> None:
+        if context not in CONTEXTS:
+            raise OlfcError(f"Type B context must be one of {CONTEXTS}, got {context!r}")
+        super().__init__(mlp, lr)
+        self.context = context
+        self.residual = residual
+
+    @classmethod
+    def create(cls, hidden=(40, 20, 20), lr: float = 3e-3, context: str = "none", residual: bool = False):
+        n_in = 15 + (10 if context != "none" else 0)
+        return cls(ScaledMLP(n_in, 5, hidden), lr, context, residual)
+
+    def describe(self) -> dict:
+        return {"context": self.context, "residual": self.residual}
+
+    def context_features(self, tension: np.ndarray) -> np.ndarray:
+        if self.context == "tension":
+            return tension
+        if self.context == "slack":
+            return (tension < _SLACK_N).astype(float)
+        return tension[..., :0]
+
+    def inputs_targets(self, batch):
+        x = np.concatenate([batch.theta, self.context_features(batch.tension), batch.delta_length], axis=1)
+        y = batch.theta_next - batch.theta if self.residual else batch.theta_next
+        return x, y
+
+    def target_from_output(self, batch, output):
+        theta_next = batch.theta + output if self.residual else output
+        return TransitionBatch(batch.theta, theta_next, batch.delta_length, batch.tension)
+
+    def predict_theta(self, theta_cur: torch.Tensor, context: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+        """Differentiable θ' for a batch of Δl (K, 10) [m] at one θ_cur (5,), context (c,)."""
+        k = delta.shape[0]
+        x = torch.cat([theta_cur.expand(k, 5), context.expand(k, context.shape[-1]), delta], dim=1)
+        out = self.mlp(x)
+        return theta_cur + out if self.residual else out
+
+
+def network_from_kind(kind: str, meta_extra: dict, mlp: ScaledMLP, lr: float) -> TransitionNetwork:
+    """Rebuild a network of `kind` ("A" | "B") from a loaded MLP and its checkpoint extras."""
+    if kind == "A":
+        return TypeANetwork(mlp, lr)
+    if kind == "B":
+        return TypeBNetwork(mlp, lr, meta_extra.get("context", "none"), bool(meta_extra.get("residual", False)))
+    raise OlfcError(f"unknown transition network kind {kind!r}; choose 'A' or 'B'")
+
+
+def load_transition_network(path: Path, kind: str, lr: float = 3e-3) -> TransitionNetwork:
+    """Load a checkpoint saved by `TransitionNetwork.save` (validated, see `load_network`)."""
+    mlp, meta = load_network(path, kind)
+    return network_from_kind(kind, meta.get("extra", {}), mlp, lr)
