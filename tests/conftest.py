@@ -1,5 +1,9 @@
 """Shared fixtures: simulated arms are built once per module (building takes ~50 ms, settling more)."""
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # off-screen rendering; must precede the first mujoco import
+
 import numpy as np
 import pytest
 import torch

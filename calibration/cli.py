@@ -1,0 +1,254 @@
+"""`stamp-calibrate --out DIR`: calibrate the simulated head camera and the hand board, write calibration.json.
+
+The only calibration module that knows the scene: it builds the simulated stamp scene (stamp_task)
+to produce images and poses, hands them to the procedures, and compares with ground truth in metrics.json.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from calibration.extrinsics import calibrate_camera_pose, calibrate_hand_board
+from calibration.files import (
+    Calibration,
+    CalibrationError,
+    HandBoardSpec,
+    MarkerSpec,
+    save_calibration,
+)
+from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
+from calibration.transforms import invert, make_transform, transform_errors
+from olfc.errors import OlfcError
+
+__all__ = ["CalibrateConfig", "main", "run_calibration"]
+
+_JOINT_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
+
+
+@dataclass(frozen=True)
+class CalibrateConfig:
+    """Options of `stamp-calibrate`: seeds, render size [px], ChArUco views, hand-board postures."""
+
+    seed: int = 0
+    body_seed: int = 0
+    width: int = 1280
+    height: int = 960
+    views: int = 15
+    postures: int = 30
+
+    def __post_init__(self) -> None:
+        if self.views < 10:
+            raise CalibrationError(f"--views must be >= 10 (intrinsics need 10 ChArUco views), got {self.views}")
+        if self.postures < 3:
+            raise CalibrationError(f"--postures must be >= 3, got {self.postures}")
+        if not (160 <= self.width <= 4096 and 120 <= self.height <= 4096):
+            raise CalibrationError(
+                f"--width/--height must be within 160..4096 x 120..4096 px, got {self.width}x{self.height}"
+            )
+
+
+def _rot(axis: int, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = [(1, 2), (0, 2), (0, 1)][axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+def _board_in_front(T_world_cam: np.ndarray, target, dist: float, u: float, v: float, tilt: np.ndarray) -> np.ndarray:
+    """World pose of the ChArUco frame with its centre `dist` m in front of the camera, offset (u, v) in
+    normalised image coordinates, facing the camera, tilted by `tilt` (rx, ry, rz) [rad]."""
+    sx, sy = target.squares[0] * target.square, target.squares[1] * target.square
+    R = T_world_cam[:3, :3] @ _rot(0, tilt[0]) @ _rot(1, tilt[1]) @ _rot(2, tilt[2])  # board z ≈ camera z (into board)
+    center_cam = np.array([u * dist, v * dist, dist])
+    center_world = T_world_cam[:3, :3] @ center_cam + T_world_cam[:3, 3]
+    return make_transform(R, center_world - R @ np.array([sx / 2.0, sy / 2.0, 0.0]))
+
+
+def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
+    """Calibrate in simulation; writes calibration.json and metrics.json into `out_dir`, returns the metrics."""
+    from olfc.sim import SimArmConfig, SimulatedArm
+    from stamp_task.cli import command_posture
+    from stamp_task.kinematics import ArmKinematics
+    from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
+    from stamp_task.truth import true_intrinsics, true_T_body_camera, true_T_world_body
+    from stamp_task.vision import MarkerTracker, SceneCamera
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(config.seed)
+    scene_cfg = SceneConfig(width=config.width, height=config.height, charuco=True)
+    scene = StampScene(scene_cfg)
+    arm = SimulatedArm(SimArmConfig(body_seed=config.body_seed), seed=config.seed, extend=scene.extend)
+    model, data = arm.model, arm.data
+    camera = SceneCamera(model, CAMERA_NAME, config.width, config.height)
+    target = CharucoTarget(
+        scene_cfg.charuco_squares, scene_cfg.charuco_square, scene_cfg.charuco_marker, scene_cfg.charuco_dictionary
+    )
+    from stamp_task.scene import look_at_rotation
+
+    # Where the camera was mounted (design values): only used to hold boards in front of it.
+    T_world_body = true_T_world_body(model, data)
+    T_body_cam_design = make_transform(
+        look_at_rotation(np.array(scene_cfg.camera_pos), np.array(scene_cfg.camera_target))
+        @ np.diag([1.0, -1.0, -1.0]),
+        scene_cfg.camera_pos,
+    )
+    T_world_cam_design = T_world_body @ T_body_cam_design
+    t0 = time.perf_counter()
+
+    # 1. Intrinsics: ChArUco views at random distances, offsets and tilts.
+    views = []
+    for _ in tqdm(range(config.views), desc="intrinsics views", leave=False):
+        dist = rng.uniform(0.45, 0.8)
+        tilt = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.3)])
+        T = _board_in_front(T_world_cam_design, target, dist, rng.uniform(-0.25, 0.25), rng.uniform(-0.2, 0.2), tilt)
+        scene.set_charuco_pose(model, data, T)
+        views.append(target.detect(camera.render(data)))
+    intr = calibrate_intrinsics(views, config.width, config.height)
+
+    # 2. Camera pose from the board at three known jig poses in the body frame.
+    jig = [
+        (0.5, 0.0, 0.0, (0.35, 0.0, 0.0)),
+        (0.6, -0.1, 0.05, (-0.3, 0.35, 0.1)),
+        (0.7, 0.1, -0.05, (0.2, -0.4, -0.1)),
+    ]
+    T_body_boards, ext_views = [], []
+    for dist, u, v, tilt in tqdm(jig, desc="extrinsics views", leave=False):
+        T_body_board = invert(T_world_body) @ _board_in_front(T_world_cam_design, target, dist, u, v, np.array(tilt))
+        scene.set_charuco_pose(model, data, T_world_body @ T_body_board)
+        ext_views.append(target.detect(camera.render(data)))
+        T_body_boards.append(T_body_board)
+    scene.set_charuco_pose(model, data, None)
+    ext = calibrate_camera_pose(ext_views, T_body_boards, intr.camera)
+
+    # 3. Hand board in the hand frame: postures with joint sensors, FK of the design vs observed board.
+    markers = MarkerSpec(
+        scene_cfg.dictionary,
+        scene_cfg.desk_marker_id,
+        scene_cfg.desk_marker_size,
+        HandBoardSpec(
+            scene_cfg.hand_board_ids,
+            scene_cfg.hand_marker_size,
+            tuple((float(a), float(b)) for a, b in scene_cfg.hand_marker_centers),
+        ),
+    )
+    provisional = Calibration(intr.camera, ext.T_body_camera, markers, np.eye(4))
+    tracker = MarkerTracker(provisional, min_board_markers=3)
+    kin = ArmKinematics()
+    from olfc.geometric import GeometricModel
+
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    hands, boards, attempts = [], [], 0
+    bar = tqdm(total=config.postures, desc="hand-board postures", leave=False)
+    while len(hands) < config.postures and attempts < 5 * config.postures:
+        attempts += 1
+        theta_cmd = np.deg2rad(rng.uniform(_JOINT_BOX_DEG[:, 0], _JOINT_BOX_DEG[:, 1]))
+        try:
+            state = command_posture(arm, geo, theta_cmd)
+        except OlfcError:
+            continue
+        frame = tracker.observe(camera.render(data))
+        tracker.T_camera_board_prev = None
+        if not frame.board.observed or state.theta is None:
+            continue
+        hands.append(kin.fk(state.theta))
+        boards.append(ext.T_body_camera @ frame.board.T_camera_board)
+        bar.update(1)
+    bar.close()
+    hb = calibrate_hand_board(hands, boards)
+    cal = Calibration(
+        intr.camera,
+        ext.T_body_camera,
+        markers,
+        hb.T_hand_board,
+        {"tool": "stamp-calibrate", "seed": config.seed, "body_seed": config.body_seed, "source": "simulation"},
+    )
+    save_calibration(out_dir / "calibration.json", cal)
+
+    # Ground truth (simulation only): metrics.
+    truth = true_intrinsics(model, config.width, config.height)
+    ep, er = transform_errors(ext.T_body_camera, true_T_body_camera(model, data))
+    hp, hr = transform_errors(hb.T_hand_board, scene_cfg.T_hand_board)
+    metrics = {
+        "config": config.__dict__,
+        "seed": config.seed,
+        "body_seed": config.body_seed,
+        "intrinsics": {
+            "views_used": intr.n_views,
+            "reprojection_rms_px": intr.rms_px,
+            "fx": intr.camera.fx,
+            "fy": intr.camera.fy,
+            "cx": intr.camera.cx,
+            "cy": intr.camera.cy,
+            "fx_rel_error": abs(intr.camera.fx - truth.fx) / truth.fx,
+            "fy_rel_error": abs(intr.camera.fy - truth.fy) / truth.fy,
+            "cx_error_px": abs(intr.camera.cx - truth.cx),
+            "cy_error_px": abs(intr.camera.cy - truth.cy),
+        },
+        "extrinsics": {
+            "views": len(ext.reprojection_px),
+            "reprojection_px": list(ext.reprojection_px),
+            "spread_mm": ext.spread_position * 1e3,
+            "position_error_mm": ep * 1e3,
+            "rotation_error_deg": float(np.rad2deg(er)),
+        },
+        "hand_marker": {
+            "postures": hb.n_postures,
+            "spread_mm": hb.spread_position * 1e3,
+            "spread_deg": float(np.rad2deg(hb.spread_rotation)),
+            "position_error_mm": hp * 1e3,
+            "rotation_error_deg": float(np.rad2deg(hr)),
+        },
+        "wall_s": time.perf_counter() - t0,
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    camera.close()
+    return metrics
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="stamp-calibrate", description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True, help="output directory (calibration.json, metrics.json)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the board views and postures (default 0)")
+    p.add_argument("--body-seed", type=int, default=0, help="seed of the simulated body's manufacturing errors")
+    p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
+    p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    p.add_argument("--views", type=int, default=15, help="ChArUco views for the intrinsics (default 15, >= 10)")
+    p.add_argument("--postures", type=int, default=30, help="arm postures for the hand-board offset (default 30)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point; bad input gives a one-line error and exit code 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
+        m = run_calibration(config, args.out)
+    except (OlfcError, ValueError, OSError) as exc:
+        print(f"stamp-calibrate: error: {exc}", file=sys.stderr)
+        return 2
+    i, e, h = m["intrinsics"], m["extrinsics"], m["hand_marker"]
+    print(
+        f"intrinsics: fx {i['fx_rel_error'] * 100:.3f} %, fy {i['fy_rel_error'] * 100:.3f} %, "
+        f"cx {i['cx_error_px']:.2f} px, cy {i['cy_error_px']:.2f} px (rms {i['reprojection_rms_px']:.3f} px); "
+        f"camera pose {e['position_error_mm']:.2f} mm / {e['rotation_error_deg']:.3f} deg; "
+        f"hand board {h['position_error_mm']:.2f} mm / {h['rotation_error_deg']:.3f} deg"
+        f" -> {args.out / 'calibration.json'}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

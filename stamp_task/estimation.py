@@ -1,0 +1,111 @@
+"""Vision-only joint estimation: θ from muscle lengths (initial guess), refined by IK to the observed hand pose.
+
+T_body_hand = T_body_camera · T_camera_board · T_board_hand (all from the calibration file). The
+initial guess inverts the geometric model: Gauss-Newton on geo.motor_lengths(θ) ≈ measured lengths.
+A frame is valid only if the board was observed with enough markers, IK converged with a small
+residual, the posture is well conditioned and θ_est agrees with the muscle-length guess. Units: rad, m.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from olfc.body import BodyState
+from olfc.geometric import GeometricModel
+from stamp_task.kinematics import ArmKinematics, IKConfig, IKResult
+from stamp_task.vision import FrameObservation, MarkerTracker
+
+__all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_lengths"]
+
+
+def theta_from_lengths(
+    geo: GeometricModel, length: np.ndarray, limits: np.ndarray, theta0: np.ndarray | None = None, iterations: int = 15
+) -> np.ndarray:
+    """θ [rad] (5,) whose design motor lengths best match `length` [m] (10,): damped Gauss-Newton, clipped to limits."""
+    if theta0 is None:  # several starts (rest, working posture, deep flexion): keep the best fit
+        starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
+        fits = [theta_from_lengths(geo, length, limits, s, iterations) for s in starts]
+        return min(fits, key=lambda t: float(np.linalg.norm(geo.motor_lengths(t) - length)))
+    theta = np.asarray(theta0, float).copy()
+    for _ in range(iterations):
+        r = geo.motor_lengths(theta) - length
+        J = geo.jacobian(theta)
+        step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(5), J.T @ r)
+        theta = np.clip(theta - step, limits[:, 0], limits[:, 1])
+        if np.linalg.norm(step) < 1e-7:
+            break
+    return theta
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Validity checks: fewest board markers; max IK residual [m, rad]; max predicted joint std [rad] for a
+    pose noise `pose_std` (m, rad); max disagreement with the muscle-length guess [rad]."""
+
+    min_board_markers: int = 2
+    max_position_residual: float = 0.012
+    max_rotation_residual: float = np.deg2rad(1.5)
+    pose_std: tuple[float, ...] = (0.002, 0.002, 0.002, np.deg2rad(0.5), np.deg2rad(0.5), np.deg2rad(0.5))
+    max_joint_std: float = np.deg2rad(2.0)
+    max_prior_disagreement: float = np.deg2rad(45.0)
+    ik: IKConfig = field(default_factory=IKConfig)
+
+
+@dataclass(frozen=True)
+class JointEstimate:
+    """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]."""
+
+    theta: np.ndarray | None
+    valid: bool
+    reason: str
+    theta_init: np.ndarray
+    ik: IKResult | None
+    frame: FrameObservation
+    detect_s: float
+    ik_s: float
+
+
+class JointEstimator:
+    """θ_est from one camera image and the body's muscle lengths (no joint sensors)."""
+
+    def __init__(
+        self, tracker: MarkerTracker, geo: GeometricModel, limits: np.ndarray, config: EstimatorConfig | None = None
+    ) -> None:
+        self.tracker, self.geo, self.limits = tracker, geo, np.asarray(limits, float)
+        self.config = config or EstimatorConfig()
+        self.kin = ArmKinematics()
+
+    def __repr__(self) -> str:
+        return f"JointEstimator({self.tracker!r})"
+
+    def estimate(self, image: np.ndarray, state: BodyState) -> JointEstimate:
+        """Estimate θ from `image` (RGB) and `state.length`."""
+        cfg, cal = self.config, self.tracker.calibration
+        theta_init = theta_from_lengths(self.geo, state.length, self.limits)
+        # Prior board pose for flip rejection: predicted from the muscle-length guess.
+        T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_init) @ cal.T_hand_board
+        t0 = time.perf_counter()
+        frame = self.tracker.observe(image, T_camera_board_prior)
+        t1 = time.perf_counter()
+        board = frame.board
+        if not board.observed:
+            return JointEstimate(None, False, f"not observed: {board.reason}", theta_init, None, frame, t1 - t0, 0.0)
+        ik = self.kin.ik(self.tracker.T_body_hand(board), theta_init, cfg.ik)
+        t2 = time.perf_counter()
+        reasons = []
+        if len(board.marker_ids) < cfg.min_board_markers:
+            reasons.append(f"only {len(board.marker_ids)} board marker(s)")
+        if not ik.success:
+            reasons.append("IK did not converge")
+        if ik.position_error > cfg.max_position_residual or ik.rotation_error > cfg.max_rotation_residual:
+            reasons.append(f"IK residual {ik.position_error * 1e3:.1f} mm / {np.rad2deg(ik.rotation_error):.2f} deg")
+        std = self.kin.joint_std(ik.q, np.asarray(cfg.pose_std), cfg.ik)
+        if std.max() > cfg.max_joint_std:
+            reasons.append(f"ill-conditioned (predicted joint std {np.rad2deg(std.max()):.1f} deg)")
+        gap = np.abs(ik.q - theta_init).max()
+        if gap > cfg.max_prior_disagreement:
+            reasons.append(f"{np.rad2deg(gap):.0f} deg from the muscle-length guess")
+        return JointEstimate(ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1)

@@ -1,0 +1,327 @@
+"""Vision: render the head camera → detect ArUco markers → marker and hand-board poses in the camera frame.
+
+The camera model comes from the calibration file (`calibration.files.Calibration`), never from the
+simulator. Poses are OpenCV camera frame (x right, y down, z forward) in m. Planar targets have two
+pose solutions (IPPE); the wrong one ("flip") is rejected by the reprojection-error ratio and, when
+that is ambiguous, by consistency with a prior pose (the previous frame or a model prediction).
+A frame without a usable marker gives `observed=False` and a reason, never an OpenCV exception.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from dataclasses import dataclass, field
+
+import cv2
+import mujoco
+import numpy as np
+
+from calibration.files import Calibration, CameraIntrinsics, HandBoardSpec
+from calibration.transforms import invert, rotation_angle, transform_from_rvec
+from olfc.errors import OlfcError
+
+__all__ = [
+    "BoardObservation",
+    "FlipPolicy",
+    "FrameObservation",
+    "MarkerObservation",
+    "MarkerTracker",
+    "SceneCamera",
+    "VisionError",
+    "select_planar_solution",
+    "solve_planar_pose",
+]
+
+
+class VisionError(OlfcError):
+    """Rendering or vision set-up failed (bad image, bad camera, bad calibration for this camera)."""
+
+
+def _ensure_egl_renderer() -> None:
+    """Use EGL for MuJoCo's Renderer even if `mujoco` was imported before MUJOCO_GL was set.
+
+    MuJoCo picks its GL backend once, at import. When another module imported it first without
+    MUJOCO_GL (glfw, which fails headless), switch the classic renderer to the EGL context.
+    """
+    from mujoco.rendering.classic import renderer as classic
+
+    if os.environ.get("MUJOCO_GL", "egl").lower() != "egl":
+        return
+    from mujoco.egl import GLContext
+
+    if classic.gl_context.GLContext is not GLContext:
+        classic.gl_context.GLContext = GLContext
+
+
+class SceneCamera:
+    """One off-screen renderer of a named MuJoCo camera, created once and reused (RGB uint8 images)."""
+
+    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int) -> None:
+        if model.vis.global_.offwidth < width or model.vis.global_.offheight < height:
+            raise VisionError(
+                f"render {width}x{height} px exceeds the model's offscreen framebuffer "
+                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight} px"
+            )
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+            raise VisionError(f"the model has no camera named {camera!r}")
+        _ensure_egl_renderer()
+        self.camera, self.width, self.height = camera, width, height
+        self._renderer = mujoco.Renderer(model, height, width)
+
+    def __repr__(self) -> str:
+        return f"SceneCamera({self.camera!r}, {self.width}x{self.height})"
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """RGB image (H, W, 3) uint8 of the current state of `data` (kinematics must be up to date)."""
+        self._renderer.update_scene(data, self.camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self._renderer.close()
+
+
+@dataclass(frozen=True)
+class MarkerObservation:
+    """One detected marker: `id`, `T_camera_marker` (4, 4) [m], RMS `reprojection_error` [px], `corners` (4, 2) [px]."""
+
+    id: int
+    T_camera_marker: np.ndarray
+    reprojection_error: float
+    corners: np.ndarray
+
+
+@dataclass(frozen=True)
+class BoardObservation:
+    """The hand board in one frame; `observed=False` comes with a `reason` and no pose.
+
+    `T_camera_board` (4, 4) [m]; `reprojection_error` RMS [px]; `marker_ids` used; `error_ratio`: reprojection
+    error of the rejected planar solution over the chosen one (large = unambiguous).
+    """
+
+    observed: bool
+    reason: str = ""
+    T_camera_board: np.ndarray | None = None
+    reprojection_error: float = float("nan")
+    marker_ids: tuple[int, ...] = ()
+    error_ratio: float = float("nan")
+
+
+@dataclass(frozen=True)
+class FrameObservation:
+    """All detections of one image: raw corners per id [px], single-marker poses, the hand board."""
+
+    corners: dict[int, np.ndarray]
+    markers: dict[int, MarkerObservation]
+    board: BoardObservation
+    rejected_markers: dict[int, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FlipPolicy:
+    """Planar-pose disambiguation: accept the best solution if the other's reprojection error is at least
+    `min_error_ratio` times larger; otherwise pick the one within `max_prior_deg` [deg] of the prior pose."""
+
+    min_error_ratio: float = 2.0
+    max_prior_deg: float = 20.0
+    error_floor_px: float = 0.05
+
+
+def select_planar_solution(
+    poses: list[np.ndarray], errors: list[float], T_prior: np.ndarray | None, policy: FlipPolicy
+) -> tuple[int | None, float, str]:
+    """Choose among the (up to two) planar pose solutions; returns (index or None, error ratio, reason).
+
+    Unambiguous when the other solution reprojects `policy.min_error_ratio` times worse; when ambiguous,
+    the solution whose rotation is within `policy.max_prior_deg` of `T_prior` wins; with no prior it is rejected.
+    """
+    order = np.argsort(errors)
+    best = int(order[0])
+    if len(poses) < 2:
+        return best, float("inf"), ""
+    other = int(order[1])
+    ratio = max(errors[other], policy.error_floor_px) / max(errors[best], policy.error_floor_px)
+    if T_prior is not None:
+        angles = [np.rad2deg(rotation_angle(T_prior[:3, :3].T @ P[:3, :3])) for P in poses]
+    if ratio >= policy.min_error_ratio:
+        if T_prior is not None and angles[best] > policy.max_prior_deg and angles[other] <= policy.max_prior_deg:
+            return None, ratio, f"best planar solution is {angles[best]:.0f} deg from the prior, the other fits it"
+        return best, ratio, ""
+    if T_prior is None:
+        return None, ratio, f"ambiguous planar pose (error ratio {ratio:.2f} < {policy.min_error_ratio}) and no prior"
+    close = [i for i in order if angles[i] <= policy.max_prior_deg]
+    if not close:
+        return None, ratio, f"ambiguous planar pose, neither solution within {policy.max_prior_deg} deg of the prior"
+    return int(close[0]), ratio, ""
+
+
+def solve_planar_pose(
+    object_points: np.ndarray,
+    image_points: np.ndarray,
+    camera: CameraIntrinsics,
+    square: bool = False,
+    T_prior: np.ndarray | None = None,
+    policy: FlipPolicy | None = None,
+) -> tuple[np.ndarray | None, float, float, str]:
+    """Pose of a planar target (object z = 0) from >= 4 points: (T_camera_object | None, RMS px, ratio, reason).
+
+    `square=True` uses IPPE_SQUARE (one marker, OpenCV corner order); otherwise IPPE, then LM refinement.
+    """
+    policy = policy or FlipPolicy()
+    obj = np.ascontiguousarray(object_points, dtype=np.float64).reshape(-1, 3)
+    img = np.ascontiguousarray(image_points, dtype=np.float64).reshape(-1, 2)
+    if len(obj) < 4 or len(obj) != len(img):
+        return None, float("nan"), float("nan"), f"need >= 4 matching points, got {len(obj)} / {len(img)}"
+    K, dist = camera.matrix, camera.dist
+    flag = cv2.SOLVEPNP_IPPE_SQUARE if square else cv2.SOLVEPNP_IPPE
+    try:
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, dist, flags=flag)
+    except cv2.error as exc:
+        return None, float("nan"), float("nan"), f"solvePnP failed: {str(exc).strip().splitlines()[-1]}"
+    if n == 0:
+        return None, float("nan"), float("nan"), "solvePnP found no solution"
+    poses, errors = [], []
+    for rvec, tvec in zip(rvecs, tvecs, strict=True):
+        if not square:
+            rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, dist, rvec.copy(), tvec.copy())
+        proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
+        errors.append(float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1)))))
+        poses.append(transform_from_rvec(rvec, tvec))
+    idx, ratio, reason = select_planar_solution(poses, errors, T_prior, policy)
+    if idx is None:
+        return None, float(min(errors)), ratio, reason
+    if poses[idx][2, 3] <= 0:
+        return None, errors[idx], ratio, "pose behind the camera"
+    return poses[idx], errors[idx], ratio, ""
+
+
+class MarkerTracker:
+    """Detects the calibration's markers in images and solves their poses with the calibrated camera.
+
+    Args:
+        calibration: camera intrinsics, marker dictionary, desk marker and hand board.
+        policy: flip rejection thresholds.
+        max_reprojection_px: a pose reprojecting worse than this [px] is rejected.
+        min_board_markers: fewest hand-board markers for a board pose.
+    """
+
+    def __init__(
+        self,
+        calibration: Calibration,
+        policy: FlipPolicy | None = None,
+        max_reprojection_px: float = 1.5,
+        min_board_markers: int = 1,
+    ) -> None:
+        self.calibration = calibration
+        self.policy = policy or FlipPolicy()
+        self.max_reprojection_px = max_reprojection_px
+        self.min_board_markers = min_board_markers
+        code = getattr(cv2.aruco, calibration.markers.dictionary, None)
+        if not isinstance(code, int):
+            raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params)
+        self.T_camera_board_prev: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        c = self.calibration.camera
+        return f"MarkerTracker({self.calibration.markers.dictionary}, {c.width}x{c.height}, board ids {self.board.ids})"
+
+    @property
+    def board(self) -> HandBoardSpec:
+        """The hand board layout."""
+        return self.calibration.markers.hand_board
+
+    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
+        """Marker corners per id (4, 2) [px] in an RGB (H, W, 3) or gray (H, W) uint8 image."""
+        img = np.asarray(image)
+        cam = self.calibration.camera
+        if img.ndim not in (2, 3) or img.shape[:2] != (cam.height, cam.width):
+            raise VisionError(
+                f"image of shape {img.shape} does not match the calibrated {cam.width}x{cam.height} camera"
+            )
+        gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+        corners, ids, _ = self._detector.detectMarkers(gray)
+        if ids is None or len(ids) == 0:
+            return {}
+        out: dict[int, np.ndarray] = {}
+        for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
+            out.setdefault(int(i), np.asarray(c, float).reshape(4, 2))  # a duplicated id keeps the first
+        return out
+
+    def observe(self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None) -> FrameObservation:
+        """Detect markers and solve the desk-marker and hand-board poses in one image.
+
+        The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose.
+        """
+        corners = self.detect(image)
+        markers: dict[int, MarkerObservation] = {}
+        rejected: dict[int, str] = {}
+        desk = self.calibration.markers.desk_marker_id
+        if desk in corners:
+            h = self.calibration.markers.desk_marker_size / 2.0
+            obj = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+            T, err, _, reason = solve_planar_pose(obj, corners[desk], self.calibration.camera, True, None, self.policy)
+            if T is not None:
+                markers[desk] = MarkerObservation(desk, T, err, corners[desk])
+            else:
+                rejected[desk] = reason
+        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
+        board = self.observe_board(corners, prior)
+        if board.observed:
+            self.T_camera_board_prev = board.T_camera_board
+        return FrameObservation(corners, markers, board, rejected)
+
+    def observe_board(self, corners: dict[int, np.ndarray], T_prior: np.ndarray | None = None) -> BoardObservation:
+        """Hand-board pose from all detected board corners in one solvePnP."""
+        ids = tuple(i for i in self.board.ids if i in corners)
+        if len(ids) < self.min_board_markers or not ids:
+            return BoardObservation(
+                False, f"{len(ids)} hand-board marker(s) detected, need {max(1, self.min_board_markers)}"
+            )
+        obj = np.vstack([self.board.object_corners(i) for i in ids])
+        img = np.vstack([corners[i] for i in ids])
+        T, err, ratio, reason = solve_planar_pose(obj, img, self.calibration.camera, False, T_prior, self.policy)
+        if T is None:
+            return BoardObservation(False, reason, None, err, ids, ratio)
+        if err > self.max_reprojection_px:
+            return BoardObservation(
+                False, f"reprojection error {err:.2f} px > {self.max_reprojection_px} px", None, err, ids, ratio
+            )
+        return BoardObservation(True, "", T, err, ids, ratio)
+
+    def T_body_board(self, board: BoardObservation) -> np.ndarray:
+        """Observed board pose (4, 4) in the body frame: T_body_camera · T_camera_board."""
+        if not board.observed or board.T_camera_board is None:
+            raise VisionError(f"the hand board was not observed: {board.reason}")
+        return self.calibration.T_body_camera @ board.T_camera_board
+
+    def T_body_hand(self, board: BoardObservation) -> np.ndarray:
+        """Observed hand pose (4, 4) in the body frame: T_body_camera · T_camera_board · T_board_hand."""
+        return self.T_body_board(board) @ invert(self.calibration.T_hand_board)
+
+    def draw(self, image: np.ndarray, frame: FrameObservation) -> np.ndarray:
+        """Copy of an RGB image with detected markers, ids and board / marker axes drawn."""
+        out = np.ascontiguousarray(np.asarray(image).copy())
+        if frame.corners:
+            ids = np.array(list(frame.corners), dtype=np.int32).reshape(-1, 1)
+            cs = [c.reshape(1, 4, 2).astype(np.float32) for c in frame.corners.values()]
+            cv2.aruco.drawDetectedMarkers(out, cs, ids)
+        K, dist = self.calibration.camera.matrix, self.calibration.camera.dist
+        poses = [(m.T_camera_marker, self.calibration.markers.desk_marker_size) for m in frame.markers.values()]
+        if frame.board.observed:
+            poses.append((frame.board.T_camera_board, self.board.marker_size * 1.5))
+        for T, length in poses:
+            rvec, _ = cv2.Rodrigues(np.ascontiguousarray(T[:3, :3]))
+            cv2.drawFrameAxes(out, K, dist, rvec, T[:3, 3].reshape(3, 1), length, 2)
+        text = "board: " + (
+            f"{len(frame.board.marker_ids)} markers, {frame.board.reprojection_error:.2f} px"
+            if frame.board.observed
+            else f"not observed ({frame.board.reason})"
+        )
+        cv2.putText(out, text, (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 0), 2)
+        return out

@@ -1,0 +1,72 @@
+"""Rendered scene (640x480): the hand board is seen at a working posture, and hidden → "not observed"."""
+
+import cv2
+import numpy as np
+import pytest
+
+from calibration.files import Calibration, HandBoardSpec, MarkerSpec
+from calibration.transforms import invert, transform_errors
+from olfc.geometric import GeometricModel
+from olfc.sim import SimArmConfig, SimulatedArm
+from stamp_task.cli import command_posture
+from stamp_task.estimation import JointEstimator
+from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
+from stamp_task.truth import true_intrinsics, true_site_pose, true_T_body_camera, true_T_world_camera
+from stamp_task.vision import MarkerTracker, SceneCamera
+
+W, H = 640, 480
+THETA = np.deg2rad([30.0, -20.0, 10.0, -90.0, 30.0])
+
+
+def _setup(show_board: bool, width: int = W, height: int = H):
+    cfg = SceneConfig(width=width, height=height, show_hand_board=show_board)
+    arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    board = HandBoardSpec(cfg.hand_board_ids, cfg.hand_marker_size, tuple(map(tuple, cfg.hand_marker_centers)))
+    cal = Calibration(
+        true_intrinsics(arm.model, width, height),
+        true_T_body_camera(arm.model, arm.data),
+        MarkerSpec(cfg.dictionary, cfg.desk_marker_id, cfg.desk_marker_size, board),
+        cfg.T_hand_board,
+    )
+    state = command_posture(arm, geo, THETA)
+    camera = SceneCamera(arm.model, CAMERA_NAME, width, height)
+    image = camera.render(arm.data)
+    camera.close()
+    return arm, geo, cal, state, image
+
+
+@pytest.fixture(scope="module")
+def visible():
+    return _setup(True)
+
+
+def test_board_observed_and_pose_close_to_truth(visible):
+    """At θ_cmd = (30, −20, 10, −90, 30)° the board is observed (prior: the truth turned by 10°, as a model
+    prediction would be) and its pose is within 10 mm / 3° of the truth."""
+    arm, _, cal, _, image = visible
+    T_true = invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data)
+    T_prior = T_true.copy()
+    T_prior[:3, :3] = T_true[:3, :3] @ cv2.Rodrigues(np.array([0.0, np.deg2rad(10.0), 0.0]))[0]
+    frame = MarkerTracker(cal).observe(image, T_prior)
+    assert frame.board.observed, frame.board.reason
+    dp, dr = transform_errors(frame.board.T_camera_board, T_true)
+    assert dp < 0.010 and np.rad2deg(dr) < 3.0
+
+
+def test_estimate_close_to_truth():
+    """Vision-only θ_est at that posture, rendered at 1280x960, is valid and within 3° of the true θ on every joint."""
+    arm, geo, cal, state, image = _setup(True, 1280, 960)
+    tracker = MarkerTracker(cal)
+    est = JointEstimator(tracker, geo, arm.joint_limits).estimate(image, state)
+    assert est.theta is not None, est.reason + str(est.frame.board)
+    assert est.valid, est.reason
+    assert np.rad2deg(np.abs(est.theta - arm.true_theta())).max() < 3.0
+
+
+def test_hidden_board_is_not_observed():
+    """With the hand board hidden the estimate is "not observed" (typed, invalid, no θ), not an exception."""
+    arm, geo, cal, state, image = _setup(False)
+    est = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits).estimate(image, state)
+    assert not est.frame.board.observed and est.theta is None and not est.valid
+    assert "not observed" in est.reason
