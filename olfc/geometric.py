@@ -86,6 +86,9 @@ class GeometricModel:
         """h_geo(θ) [m]: (5,) → (10,) or batched (N, 5) → (N, 10) (vectorised forward kinematics)."""
         theta = np.asarray(theta, dtype=float)
         batch = np.atleast_2d(theta)
+        if batch.shape[0] < 4:  # NumPy overhead dominates tiny batches: Pinocchio is faster there
+            out = np.array([self.lengths_pinocchio(q) for q in batch])
+            return out[0] if theta.ndim == 1 else out
         p = self._chain.site_positions(batch)  # (N, n_sites, 3)
         m, a, b = self._segments.T
         seg = np.linalg.norm(p[:, b] - p[:, a], axis=2)  # (N, n_segments)
@@ -106,7 +109,25 @@ class GeometricModel:
         return self.lengths(theta) + self.offset
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """Muscle Jacobian ∂h_geo/∂θ [m/rad]: (5,) → (10, 5) or batched (N, 5) → (N, 10, 5)."""
+        """Muscle Jacobian ∂h_geo/∂θ [m/rad]: (5,) → (10, 5) or batched (N, 5) → (N, 10, 5).
+
+        Vectorised: ∂p_site/∂θ_j = a_j × (p_site − p_j) for every hinge j on the site's chain.
+        """
+        theta = np.asarray(theta, dtype=float)
+        batch = np.atleast_2d(theta)
+        if batch.shape[0] < 16:  # NumPy overhead dominates small batches: Pinocchio is faster there
+            return self.jacobian_pinocchio(theta)
+        pos, dpos = self._chain.site_positions_and_jacobians(batch)  # (N, S, 3), (N, S, 3, 5)
+        m, a, b = self._segments.T
+        d = pos[:, b] - pos[:, a]
+        u = d / np.linalg.norm(d, axis=2, keepdims=True)  # (N, G, 3)
+        seg = np.einsum("ngk,ngkj->ngj", u, dpos[:, b] - dpos[:, a])  # (N, G, 5)
+        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES), len(JOINT_NAMES)))
+        np.add.at(out.transpose(1, 0, 2), m, seg.transpose(1, 0, 2))
+        return out[0] if theta.ndim == 1 else out
+
+    def jacobian_pinocchio(self, theta: np.ndarray) -> np.ndarray:
+        """∂h_geo/∂θ through Pinocchio's frame Jacobians, (5,) or (N, 5) (reference for tests)."""
         theta = np.asarray(theta, dtype=float)
         batch = np.atleast_2d(theta)
         out = np.zeros((batch.shape[0], len(MUSCLE_NAMES), len(JOINT_NAMES)))
@@ -169,6 +190,22 @@ class _SerialChain:
             R_joint = R_p @ R_pj
             frames.append((R_joint @ R_axis, p_p + R_p @ p_pj))
         return frames
+
+    def site_positions_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Site positions (N, S, 3) [m] and ∂p/∂q (N, S, 3, 5) [m/rad] at postures q (N, 5)."""
+        frames = self.joint_frames(q)
+        n, n_sites = q.shape[0], len(self.site_local)
+        pos = np.empty((n, n_sites, 3))
+        jac = np.zeros((n, n_sites, 3, len(self.axes)))
+        for k, (joint, (_, p_local)) in enumerate(zip(self.site_joint, self.site_local, strict=True)):
+            R, p = frames[joint]
+            pos[:, k] = p + R @ p_local
+            j = joint
+            while j > 0:  # every hinge between the site and the universe
+                R_j, p_j = frames[j]
+                jac[:, k, :, j - 1] = np.cross(R_j[:, :, self.axes[j - 1]], pos[:, k] - p_j)
+                j = self.parents[j - 1]
+        return pos, jac
 
     def site_positions(self, q: np.ndarray) -> np.ndarray:
         """Site positions (N, n_sites, 3) [m] at postures q (N, 5)."""

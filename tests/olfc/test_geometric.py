@@ -52,3 +52,11 @@ def test_straight_muscles_match_mujoco_design(rng):
 def test_zero_offset_maps_zero_posture(arm, geo):
     """motor_lengths(0) equals the body's zero-posture lengths after the offset calibration."""
     np.testing.assert_allclose(geo.motor_lengths(np.zeros(5)), arm.zero_posture_lengths(), atol=1e-12)
+
+
+def test_vectorised_kinematics_match_pinocchio(rng):
+    """The batched NumPy lengths and Jacobian equal Pinocchio's per-posture results."""
+    geo = GeometricModel()
+    q = _random_postures(rng, 40)
+    np.testing.assert_allclose(geo.lengths(q), np.array([geo.lengths_pinocchio(x) for x in q]), atol=1e-12)
+    np.testing.assert_allclose(geo.jacobian(q), geo.jacobian_pinocchio(q), atol=1e-12)
