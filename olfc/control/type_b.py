@@ -9,6 +9,8 @@ sound; the default); `step="paper"` uses Δl[mm] − γ·∂L/∂Δl[mm] literal
 Variant `fallback_on_stall` (beyond the paper): when the measured error did not fall by at least
 `stall_ratio` since the previous trial of the episode, take the basic-feedback step Δl_geo instead
 (the learned model is then known to be wrong here, and BFC keeps converging where it stalls).
+Variant `learned_trials = k`: the learned solve for the first k trials of an episode (where it gains
+most), the basic-feedback step afterwards.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class TypeBController(FeedbackController):
         step: str = "normalized",
         fallback_on_stall: bool = False,
         stall_ratio: float = 0.8,
+        learned_trials: int | None = None,
     ) -> None:
         if loss not in LOSSES:
             raise ConfigError(f"unknown loss {loss!r}; choose one of {LOSSES}")
@@ -53,7 +56,9 @@ class TypeBController(FeedbackController):
         self.alpha_per_mm, self.step = alpha_per_mm, step
         self.fallback_on_stall, self.stall_ratio = fallback_on_stall, stall_ratio
         self._gammas = torch.linspace(0.0, gamma_max, n_batch, dtype=torch.float32)
+        self.learned_trials = learned_trials
         self._last_error: float | None = None
+        self._trial = 0
         self.fallbacks = 0
 
     def __repr__(self) -> str:
@@ -64,6 +69,7 @@ class TypeBController(FeedbackController):
 
     def reset(self) -> None:
         self._last_error = None
+        self._trial = 0
 
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         theta = self.current_theta(state)
@@ -72,7 +78,9 @@ class TypeBController(FeedbackController):
         error = float(np.linalg.norm(theta_ref - theta))
         stalled = self._last_error is not None and error > self.stall_ratio * self._last_error
         self._last_error = error
-        if self.fallback_on_stall and stalled:
+        self._trial += 1
+        late = self.learned_trials is not None and self._trial > self.learned_trials
+        if (self.fallback_on_stall and stalled) or late:
             self.fallbacks += 1
             return dl_geo
         return self.solve(theta, state.tension, theta_ref, dl_geo)[0]

@@ -17,6 +17,7 @@ from olfc.body import BodyState
 from olfc.experiments.olfc_common import bfc_controller, make_learned
 from olfc.experiments.report import write_metrics
 from olfc.geometric import GeometricModel
+from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import draw_starts
 
 __all__ = ["BenchConfig", "run"]
@@ -28,6 +29,8 @@ class BenchConfig:
     body_seed: int = field(default=0, metadata={"help": "unused by the timings; recorded"})
     calls: int = field(default=200, metadata={"help": "calls per timing (>= 100)"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
 
 
 def _median_ms(fn, args_list) -> float:
@@ -47,9 +50,11 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
     states = [
         BodyState(t, np.zeros(10), rng.uniform(0, 100, 10), np.zeros(10), 0.0, np.zeros(10, bool)) for t in thetas
     ]
-    b = make_learned("B", geo, Path(config.cache_dir), config.seed, progress=progress)
-    a = make_learned("A", geo, Path(config.cache_dir), config.seed, progress=progress)
-    bt = make_learned("B_tension", geo, Path(config.cache_dir), config.seed, progress=progress)
+    pre = PretrainConfig(samples=config.pretrain_samples, epochs=config.pretrain_epochs)
+    b, a, bt = (
+        make_learned(v, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=pre)
+        for v in ("B", "A", "B_tension")
+    )
     bfc = bfc_controller(geo)
     for k in range(b.learner.config.n_thre + 1):  # fill the store past N_thre
         b.learner.store.add(thetas[k], refs[k], rng.normal(0, 0.01, 10), states[k].tension)

@@ -19,6 +19,7 @@ from olfc.control.losses import LOSSES
 from olfc.experiments.common import make_arm
 from olfc.experiments.olfc_common import bfc_controller, make_learned
 from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
 
 __all__ = ["LossesConfig", "run"]
@@ -34,6 +35,11 @@ class LossesConfig:
     n_eval: int = field(default=5, metadata={"help": "evaluation starts"})
     n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode (paper: 5)"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+
+    def pretrain(self) -> PretrainConfig:
+        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
     def __post_init__(self) -> None:
         parse_target_deg(self.target_deg)
@@ -52,7 +58,15 @@ def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
     metrics: dict = {"experiment": "losses", "BFC": bfc.summary()}
     for loss in tqdm(LOSSES, desc="losses", disable=not progress):
         arm, geo = make_arm(config.body_seed, config.seed)
-        lc = make_learned(config.variant, geo, Path(config.cache_dir), config.seed, loss=loss, progress=progress)
+        lc = make_learned(
+            config.variant,
+            geo,
+            Path(config.cache_dir),
+            config.seed,
+            loss=loss,
+            progress=progress,
+            pretrain=config.pretrain(),
+        )
         during = run_graph(
             arm,
             lc.controller,

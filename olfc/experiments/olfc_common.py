@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 PAPER_VARIANTS = ("A", "B")
-VARIANTS = ("A", "B", "B_tension", "B_slack", "B_delta", "B_fallback", "B_replay")
+VARIANTS = ("A", "B", "B_tension", "B_slack", "B_delta", "B_fallback", "B_replay", "B_first")
 VARIANT_DESCRIPTIONS = {
     "A": "paper Type A: Δl = h_A(θ_cur, θ_ref)",
     "B": "paper Type B: θ_ref = h_B(θ_cur, Δl), input optimisation with L0",
@@ -42,6 +42,7 @@ VARIANT_DESCRIPTIONS = {
     "B_delta": "Type B predicting the change θ' − θ instead of θ'",
     "B_fallback": "Type B that takes the BFC step when the measured error stalled (> 0.8 × previous)",
     "B_replay": "Type B with 10× the paper's epochs per online update (30 instead of 3)",
+    "B_first": "Type B for the first feedback trial of an episode, then the BFC step",
 }
 
 
@@ -69,7 +70,7 @@ def make_learned(
     """A fresh (pretrained, not yet online-trained) controller of `variant` with its learner."""
     if variant not in VARIANTS:
         raise ConfigError(f"unknown variant {variant!r}; choose from {VARIANTS}")
-    base = {"B_fallback": "B", "B_replay": "B"}.get(variant, variant)
+    base = {"B_fallback": "B", "B_replay": "B", "B_first": "B"}.get(variant, variant)
     network = copy.deepcopy(pretrained_network(base, geo, pretrain, seed=0, cache_dir=cache_dir, progress=progress))
     network.optimizer = type(network.optimizer)(network.mlp.parameters(), lr=pretrain.online_lr)
     online = OnlineConfig(noise_m=noise_m, epochs_scale=10 if variant == "B_replay" else 1)
@@ -79,7 +80,13 @@ def make_learned(
         controller: FeedbackController = TypeAController(network)
     else:
         assert isinstance(network, TypeBNetwork)
-        controller = TypeBController(network, geo, loss=loss, fallback_on_stall=variant == "B_fallback")
+        controller = TypeBController(
+            network,
+            geo,
+            loss=loss,
+            fallback_on_stall=variant == "B_fallback",
+            learned_trials=1 if variant == "B_first" else None,
+        )
     controller.name = variant
     return LearnedController(variant, controller, network, learner)
 

@@ -19,6 +19,7 @@ from tqdm import tqdm
 from olfc.experiments.common import make_arm
 from olfc.experiments.olfc_common import bfc_controller, make_learned
 from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, run_episode, run_graph
 
 __all__ = ["QuantitativeConfig", "run"]
@@ -33,6 +34,11 @@ class QuantitativeConfig:
     n_moves: int = field(default=20, metadata={"help": "random-to-random learning episodes (paper: 20)"})
     n_eval: int = field(default=3, metadata={"help": "evaluation starts per target"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+
+    def pretrain(self) -> PretrainConfig:
+        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
 
 def _evaluate(arm, controller, targets, starts, ff, proto, progress, desc) -> dict:
@@ -61,7 +67,9 @@ def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dic
     starts = draw_starts(rng, config.n_eval)
     proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.n_eval)
     arm, geo = make_arm(config.body_seed, config.seed)
-    lc = make_learned(config.variant, geo, Path(config.cache_dir), config.seed, progress=progress)
+    lc = make_learned(
+        config.variant, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=config.pretrain()
+    )
     metrics: dict = {"experiment": "quantitative"}
     metrics["BFC"] = _evaluate(arm, bfc_controller(geo), targets, starts, geo.motor_lengths, proto, progress, "BFC")
     arm, geo = make_arm(config.body_seed, config.seed)

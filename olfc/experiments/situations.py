@@ -17,6 +17,7 @@ import numpy as np
 from olfc.experiments.common import make_arm
 from olfc.experiments.olfc_common import bfc_controller, make_learned
 from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
 
 __all__ = ["SituationsConfig", "run"]
@@ -34,6 +35,11 @@ class SituationsConfig:
     payload_kg: float = field(default=3.6, metadata={"help": "mass in the hand [kg]"})
     bend_deg: float = field(default=45.0, metadata={"help": "torso forward bend [deg]"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+
+    def pretrain(self) -> PretrainConfig:
+        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
     def __post_init__(self) -> None:
         parse_target_deg(self.target_deg)
@@ -48,7 +54,9 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
     eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
     eval_proto = ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval)
     learn_proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.n_learn)
-    lc = make_learned(config.variant, geo, Path(config.cache_dir), config.seed, progress=progress)
+    lc = make_learned(
+        config.variant, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=config.pretrain()
+    )
     metrics: dict = {"experiment": "situations"}
     metrics["before"] = run_graph(
         arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="before"

@@ -23,6 +23,7 @@ from tqdm import tqdm
 from olfc.experiments.common import make_arm
 from olfc.experiments.olfc_common import VARIANT_DESCRIPTIONS, VARIANTS, bfc_controller, first_below, make_learned
 from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
 
 __all__ = ["StructuresConfig", "run"]
@@ -42,6 +43,11 @@ class StructuresConfig:
     with_noise: bool = field(default=True, metadata={"help": "also run the noisy-learning comparison"})
     converge_deg: float = field(default=2.0, metadata={"help": "threshold of episodes_to_converge [deg]"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+
+    def pretrain(self) -> PretrainConfig:
+        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
     def __post_init__(self) -> None:
         parse_target_deg(self.target_deg)
@@ -77,7 +83,9 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
         runs = [("clean", 0.0)] + ([("noise", config.noise_mm * 1e-3)] if config.with_noise else [])
         for label, noise in runs:
             arm, geo = make_arm(config.body_seed, config.seed)
-            lc = make_learned(variant, geo, cache, config.seed, noise_m=noise, progress=progress)
+            lc = make_learned(
+                variant, geo, cache, config.seed, noise_m=noise, progress=progress, pretrain=config.pretrain()
+            )
             ff = geo.motor_lengths
             t_learn = time.perf_counter()
             if label == "clean":
