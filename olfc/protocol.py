@@ -62,6 +62,7 @@ class ProtocolConfig:
         f_const_N: tension of the feed-forward move h(θ_ref, f_const) [N].
         command_duration_s: duration of each command [s] (quasi-static, paper: 3 s).
         c_length_m: clip of ‖Δl‖₂ [m] (paper C_length = 100 mm).
+        soft_tension_N: no further winding of a muscle above this tension [N] (None: off, the paper).
         start_range_deg: box of random starts [deg], (5, 2).
     """
 
@@ -70,6 +71,7 @@ class ProtocolConfig:
     f_const_N: float = 30.0
     command_duration_s: float = 3.0
     c_length_m: float = 0.1
+    soft_tension_N: float | None = None
     start_range_deg: np.ndarray = field(default_factory=lambda: START_RANGE_DEG.copy())
 
     def __post_init__(self) -> None:
@@ -188,7 +190,7 @@ def run_episode(
     `feedforward(θ) -> l_ref` gives the N_trial = 0 move (None: trial 0 is the start itself);
     `start_feedforward` reaches the start posture (default: `feedforward`).
     """
-    guard = SafetyGuard(config.c_length_m)
+    guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
     controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:

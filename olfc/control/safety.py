@@ -45,15 +45,34 @@ class GuardedOutcome:
 
 
 class SafetyGuard:
-    """Guard with C_length [m] (paper: 0.1 m = 100 mm)."""
+    """Guard with C_length [m] (paper: 0.1 m = 100 mm) and an optional soft tension limit [N].
 
-    def __init__(self, c_length: float = 0.1) -> None:
+    Above `soft_tension_N` a muscle may not be wound further (its Δl is clipped to ≥ 0), so a
+    controller cannot drive a muscle that is already tight toward the hard limit by itself; the
+    body's hard limit still stops anything that gets there through the antagonists.
+    """
+
+    def __init__(self, c_length: float = 0.1, soft_tension_N: float | None = None) -> None:
         if not c_length > 0:
             raise OlfcError(f"C_length must be > 0 m, got {c_length}")
+        if soft_tension_N is not None and not soft_tension_N > 0:
+            raise OlfcError(f"soft_tension_N must be > 0 N or None, got {soft_tension_N}")
         self.c_length = c_length
+        self.soft_tension_N = soft_tension_N
+        self.softened = 0  #: muscle-commands whose winding was blocked by the soft limit
 
     def __repr__(self) -> str:
-        return f"SafetyGuard(c_length_mm={self.c_length * 1e3:.0f})"
+        return f"SafetyGuard(c_length_mm={self.c_length * 1e3:.0f}, soft_tension_N={self.soft_tension_N})"
+
+    def soften(self, delta: np.ndarray, tension: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Clip Δl to ≥ 0 for muscles above the soft tension limit. Returns (Δl, changed)."""
+        if self.soft_tension_N is None:
+            return delta, False
+        block = (np.asarray(tension) > self.soft_tension_N) & (delta < 0)
+        if not block.any():
+            return delta, False
+        self.softened += int(block.sum())
+        return np.where(block, 0.0, delta), True
 
     def clip(self, delta: np.ndarray) -> tuple[np.ndarray, bool]:
         """Reject NaN/inf; scale Δl down to ‖Δl‖₂ ≤ C_length. Returns (Δl, clipped)."""
@@ -72,6 +91,8 @@ class SafetyGuard:
     ) -> GuardedOutcome:
         """Send l_ref = state.length_ref + clip(Δl) to `body`; never raises on over-tension."""
         delta, clipped = self.clip(delta)
+        delta, softened = self.soften(delta, state.tension)
+        clipped = clipped or softened
         lo, hi = body.length_range.T
         target = np.clip(state.length_ref + delta, lo, hi)
         if not np.allclose(target, state.length_ref + delta):

@@ -111,3 +111,16 @@ def test_geometric_feedback_needs_theta(geo):
     state = dataclasses.replace(_state(np.zeros(5), np.zeros(10)), theta=None)
     with pytest.raises(OlfcError, match="joint sensors"):
         GeometricFeedback(geo).delta_length(state, np.zeros(5))
+
+
+def test_soft_tension_limit_blocks_winding_of_tight_muscles():
+    """Above the soft limit a muscle's Δl is clipped to ≥ 0; other muscles and lengthening pass."""
+    guard = SafetyGuard(0.1, soft_tension_N=400.0)
+    tension = np.array([500.0, 100.0] * 5)
+    delta = np.array([-0.002, -0.002, 0.003, 0.001, -0.001, 0.0, 0.002, -0.004, -0.003, 0.001])
+    out, changed = guard.soften(delta, tension)
+    assert changed
+    tight = tension > 400
+    np.testing.assert_array_equal(out[~tight], delta[~tight])
+    np.testing.assert_array_equal(out[tight], np.maximum(delta[tight], 0.0))
+    assert SafetyGuard(0.1).soften(delta, tension)[1] is False
