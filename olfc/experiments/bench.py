@@ -14,23 +14,17 @@ from pathlib import Path
 import numpy as np
 
 from olfc.body import BodyState
-from olfc.experiments.olfc_common import bfc_controller, make_learned
+from olfc.experiments.olfc_common import ExperimentBase, bfc_controller, make_learned
 from olfc.experiments.report import write_metrics
 from olfc.geometric import GeometricModel
-from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import draw_starts
 
 __all__ = ["BenchConfig", "run"]
 
 
 @dataclass(frozen=True)
-class BenchConfig:
-    seed: int = field(default=0, metadata={"help": "seed of the random postures"})
-    body_seed: int = field(default=0, metadata={"help": "unused by the timings; recorded"})
+class BenchConfig(ExperimentBase):
     calls: int = field(default=200, metadata={"help": "calls per timing (>= 100)"})
-    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
-    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
-    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
 
 
 def _median_ms(fn, args_list) -> float:
@@ -50,7 +44,7 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
     states = [
         BodyState(t, np.zeros(10), rng.uniform(0, 100, 10), np.zeros(10), 0.0, np.zeros(10, bool)) for t in thetas
     ]
-    pre = PretrainConfig(samples=config.pretrain_samples, epochs=config.pretrain_epochs)
+    pre = config.pretrain()
     b, a, bt = (
         make_learned(v, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=pre)
         for v in ("B", "A", "B_tension")

@@ -17,43 +17,24 @@ from tqdm import tqdm
 
 from olfc.control.losses import LOSSES
 from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import bfc_controller, make_learned
+from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_learned, setup
 from olfc.experiments.report import plt, save_figure, write_metrics
-from olfc.learning.pretraining import PretrainConfig
-from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
+from olfc.protocol import run_graph
 
 __all__ = ["LossesConfig", "run"]
 
 
 @dataclass(frozen=True)
-class LossesConfig:
-    seed: int = field(default=0, metadata={"help": "seed of starts and learning batches"})
-    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
-    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+class LossesConfig(TargetExperiment):
     variant: str = field(default="B", metadata={"help": "Type B variant whose loss is changed"})
-    n_learn: int = field(default=10, metadata={"help": "learning episodes"})
-    n_eval: int = field(default=5, metadata={"help": "evaluation starts"})
-    n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode (paper: 5)"})
-    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
-    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
-    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
-
-    def pretrain(self) -> PretrainConfig:
-        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
-
-    def __post_init__(self) -> None:
-        parse_target_deg(self.target_deg)
 
 
 def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
-    arm, geo = make_arm(config.body_seed, config.seed)
-    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
-    rng = np.random.default_rng(config.seed)
-    eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
-    eval_proto = ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval)
-    learn_proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.n_learn)
+    su = setup(config)
+    arm, geo, theta_ref = su.arm, su.geo, su.theta_ref
+    eval_starts, learn_starts, eval_proto, learn_proto = su.eval_starts, su.learn_starts, su.eval_proto, su.learn_proto
     bfc = run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto)
     metrics: dict = {"experiment": "losses", "BFC": bfc.summary()}
     for loss in tqdm(LOSSES, desc="losses", disable=not progress):

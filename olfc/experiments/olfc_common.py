@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,12 +22,17 @@ from olfc.geometric import GeometricModel
 from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions, pretrained_network
 from olfc.networks.transition import TransitionNetwork, TypeANetwork, TypeBNetwork
+from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, validate_target
+from olfc.sim import SimulatedArm
 
 __all__ = [
     "PAPER_VARIANTS",
     "VARIANTS",
     "VARIANT_DESCRIPTIONS",
+    "ExperimentBase",
     "LearnedController",
+    "Setup",
+    "TargetExperiment",
     "bfc_controller",
     "first_below",
     "make_learned",
@@ -104,3 +109,62 @@ def first_below(curve, threshold: float) -> int | None:
     """First index where `curve` ≤ threshold, or None."""
     hit = np.flatnonzero(np.asarray(curve) <= threshold)
     return int(hit[0]) if hit.size else None
+
+
+@dataclass(frozen=True)
+class ExperimentBase:
+    """Fields every OLFC experiment shares (CLI options are generated from them)."""
+
+    seed: int = field(default=0, metadata={"help": "seed of starts, learning batches and noise"})
+    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
+    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
+    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+
+    def pretrain(self) -> PretrainConfig:
+        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
+
+
+@dataclass(frozen=True)
+class TargetExperiment(ExperimentBase):
+    """An experiment toward one θ_ref: learning on `n_learn` starts, evaluation on `n_eval` others."""
+
+    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+    n_learn: int = field(default=10, metadata={"help": "learning episodes (random starts), paper: 10"})
+    n_eval: int = field(default=5, metadata={"help": "evaluation starts, paper: 5"})
+    n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode"})
+
+    def __post_init__(self) -> None:
+        parse_target_deg(self.target_deg)
+
+
+@dataclass
+class Setup:
+    """A fresh arm, its geometric model, θ_ref [rad], the starts [rad] and the protocols."""
+
+    arm: SimulatedArm
+    geo: GeometricModel
+    theta_ref: np.ndarray
+    eval_starts: np.ndarray
+    learn_starts: np.ndarray
+    eval_proto: ProtocolConfig
+    learn_proto: ProtocolConfig
+
+
+def setup(config: TargetExperiment, n_trial_learn: int = 5) -> Setup:
+    """Arm, validated θ_ref and the seeded evaluation and learning starts (evaluation drawn first)."""
+    from olfc.experiments.common import make_arm
+
+    arm, geo = make_arm(config.body_seed, config.seed)
+    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
+    rng = np.random.default_rng(config.seed)
+    eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
+    return Setup(
+        arm,
+        geo,
+        theta_ref,
+        eval_starts,
+        learn_starts,
+        ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval),
+        ProtocolConfig(n_trial_max=n_trial_learn, n_rand_max=config.n_learn),
+    )

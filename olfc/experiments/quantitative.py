@@ -17,28 +17,19 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import bfc_controller, make_learned
+from olfc.experiments.olfc_common import ExperimentBase, bfc_controller, make_learned
 from olfc.experiments.report import plt, save_figure, write_metrics
-from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, run_episode, run_graph
 
 __all__ = ["QuantitativeConfig", "run"]
 
 
 @dataclass(frozen=True)
-class QuantitativeConfig:
-    seed: int = field(default=0, metadata={"help": "seed of targets, starts and learning"})
-    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
+class QuantitativeConfig(ExperimentBase):
     variant: str = field(default="B", metadata={"help": "learned controller variant"})
     n_targets: int = field(default=5, metadata={"help": "random targets (paper: 5)"})
     n_moves: int = field(default=20, metadata={"help": "random-to-random learning episodes (paper: 20)"})
     n_eval: int = field(default=3, metadata={"help": "evaluation starts per target"})
-    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
-    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
-    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
-
-    def pretrain(self) -> PretrainConfig:
-        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
 
 def _evaluate(arm, controller, targets, starts, ff, proto, progress, desc) -> dict:

@@ -21,36 +21,32 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import VARIANT_DESCRIPTIONS, VARIANTS, bfc_controller, first_below, make_learned
+from olfc.experiments.olfc_common import (
+    VARIANT_DESCRIPTIONS,
+    VARIANTS,
+    TargetExperiment,
+    bfc_controller,
+    first_below,
+    make_learned,
+    setup,
+)
 from olfc.experiments.report import plt, save_figure, write_metrics
-from olfc.learning.pretraining import PretrainConfig
-from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
+from olfc.protocol import run_graph
 
 __all__ = ["StructuresConfig", "run"]
 
 
 @dataclass(frozen=True)
-class StructuresConfig:
-    seed: int = field(default=0, metadata={"help": "seed of starts, learning batches and noise"})
-    body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
-    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+class StructuresConfig(TargetExperiment):
     variants: str = field(default=",".join(VARIANTS), metadata={"help": f"comma list from {','.join(VARIANTS)}"})
-    n_learn: int = field(default=10, metadata={"help": "learning episodes (random starts), paper: 10"})
     n_trial_learn: int = field(default=5, metadata={"help": "feedback steps per learning episode, paper: 5"})
-    n_eval: int = field(default=5, metadata={"help": "evaluation starts, paper: 5"})
     n_trial_eval: int = field(default=10, metadata={"help": "feedback steps per evaluation episode"})
     noise_mm: float = field(default=5.0, metadata={"help": "upper bound of the uniform noise on stored Δl [mm]"})
     with_noise: bool = field(default=True, metadata={"help": "also run the noisy-learning comparison"})
     converge_deg: float = field(default=2.0, metadata={"help": "threshold of episodes_to_converge [deg]"})
-    cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
-    pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
-    pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
-
-    def pretrain(self) -> PretrainConfig:
-        return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
 
     def __post_init__(self) -> None:
-        parse_target_deg(self.target_deg)
+        super().__post_init__()
         from olfc.errors import ConfigError
 
         bad = [v for v in self.variant_list() if v not in VARIANTS]
@@ -64,13 +60,9 @@ class StructuresConfig:
 def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
-    arm, geo = make_arm(config.body_seed, config.seed)
-    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
-    rng = np.random.default_rng(config.seed)
-    eval_starts = draw_starts(rng, config.n_eval)
-    learn_starts = draw_starts(rng, config.n_learn)
-    eval_proto = ProtocolConfig(n_trial_max=config.n_trial_eval, n_rand_max=config.n_eval)
-    learn_proto = ProtocolConfig(n_trial_max=config.n_trial_learn, n_rand_max=config.n_learn)
+    su = setup(config, config.n_trial_learn)
+    arm, geo, theta_ref = su.arm, su.geo, su.theta_ref
+    eval_starts, learn_starts, eval_proto, learn_proto = su.eval_starts, su.learn_starts, su.eval_proto, su.learn_proto
     cache = Path(config.cache_dir)
 
     bfc = run_graph(
