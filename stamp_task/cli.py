@@ -1,4 +1,4 @@
-"""`stamp-estimate --out DIR` (vision-only joint estimation) and the `stamp-task` placeholder."""
+"""`stamp-estimate --out DIR` (vision-only joint estimation) and `stamp-task --out DIR` (the stamp task, Fig. 10)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -19,7 +20,15 @@ from tqdm import tqdm
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 
-__all__ = ["EstimateConfig", "command_posture", "estimate_main", "run_estimation", "task_main"]
+__all__ = [
+    "EstimateConfig",
+    "TaskConfig",
+    "command_posture",
+    "estimate_main",
+    "run_estimation",
+    "run_task",
+    "task_main",
+]
 
 #: Box of the random postures [deg] (S-r, S-p, S-y, E-p, E-y).
 POSTURE_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
@@ -210,7 +219,407 @@ def estimate_main(argv: list[str] | None = None) -> int:
     return 0
 
 
+@dataclass(frozen=True)
+class TaskConfig:
+    """Options of `stamp-task` (CLI units: mm). Seeds, render size [px], desk-marker shift along x [mm],
+    learning phase (episodes x trials), occluded fraction of frames, θ source, routine step limits."""
+
+    seed: int = 0
+    body_seed: int = 0
+    width: int = 1280
+    height: int = 960
+    marker_offset_mm: float = 0.0
+    learning: bool = True
+    episodes: int = 10
+    trials: int = 5
+    occlude_fraction: float = 0.0
+    joint_sensors: bool = False
+    approach_steps: int = 15
+    descend_max_steps: int = 16
+    saved_frames: int = 6
+    variant: str = "B"
+
+    def __post_init__(self) -> None:
+        from olfc.experiments.olfc_common import VARIANTS
+
+        if self.variant not in VARIANTS or self.variant == "A":
+            raise OlfcError(
+                f"--variant must be a Type B variant from {[v for v in VARIANTS if v != 'A']}, got {self.variant!r}"
+            )
+        if not 0.0 <= self.occlude_fraction <= 1.0:
+            raise OlfcError(f"--occlude-fraction must be within [0, 1], got {self.occlude_fraction}")
+        if not abs(self.marker_offset_mm) <= 100.0:
+            raise OlfcError(f"--marker-offset-mm must be within ±100 mm, got {self.marker_offset_mm}")
+        if self.episodes < 0 or self.trials < 1:
+            raise OlfcError(f"--episodes must be >= 0 and --trials >= 1, got {self.episodes}, {self.trials}")
+        if self.approach_steps < 1:
+            raise OlfcError(f"--approach-steps must be >= 1, got {self.approach_steps}")
+
+
+def _mm_list(values) -> list:
+    return [None if v is None else float(v) * 1e3 for v in values]
+
+
+def run_task(
+    config: TaskConfig,
+    out_dir: Path,
+    calibration_file: Path | None = None,
+    viewer: bool = False,
+    progress: bool = True,
+    cache_dir: Path | None = Path("runs/cache"),
+) -> dict:
+    """The stamp task end to end: calibrate (if needed), targets, before run, learning, after run; writes
+    metrics.json, plots and annotated frames into `out_dir` and returns the metrics."""
+    import cv2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from calibration.files import load_calibration
+    from calibration.transforms import invert
+    from olfc.experiments.olfc_common import make_learned
+    from olfc.geometric import GeometricModel
+    from olfc.sim import SimArmConfig, SimulatedArm
+    from stamp_task.estimation import JointEstimator
+    from stamp_task.learning_phase import LearningConfig, run_learning_phase
+    from stamp_task.routine import JointSensorSource, RoutineConfig, StampRoutine, VisionSource
+    from stamp_task.scene import CAMERA_NAME, DESK_MARKER_SITE, SceneConfig, StampScene
+    from stamp_task.targets import StampIK, TargetConfig, stamp_targets
+    from stamp_task.truth import true_site_pose, true_T_world_body
+    from stamp_task.vision import MarkerTracker, SceneCamera
+
+    t_start = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if calibration_file is None:
+        from calibration.cli import CalibrateConfig, run_calibration
+
+        run_calibration(
+            CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
+            out_dir / "calibration",
+        )
+        calibration_file = out_dir / "calibration" / "calibration.json"
+    cal = load_calibration(calibration_file)
+    if (cal.camera.width, cal.camera.height) != (config.width, config.height):
+        raise OlfcError(
+            f"calibration is for {cal.camera.width}x{cal.camera.height} px, "
+            f"the render is {config.width}x{config.height} px"
+        )
+    base = SceneConfig()
+    dx = config.marker_offset_mm * 1e-3
+    scene_cfg = SceneConfig(
+        width=config.width,
+        height=config.height,
+        desk_marker_xy=(base.desk_marker_xy[0] + dx, base.desk_marker_xy[1]),
+        paper_center=(base.paper_center[0] + dx, base.paper_center[1]),
+    )
+    arm = SimulatedArm(
+        SimArmConfig(body_seed=config.body_seed, joint_sensors=config.joint_sensors),
+        seed=config.seed,
+        extend=StampScene(scene_cfg).extend,
+    )
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
+    tracker = MarkerTracker(cal)
+    estimator = JointEstimator(tracker, geo, arm.joint_limits)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    rng = np.random.default_rng(config.seed)
+
+    # 1. The desk marker, once, with the arm resting (the hand hides it later).
+    rest_image = camera.render(arm.data)
+    rest_frame = tracker.observe(rest_image)
+    tracker.T_camera_board_prev = None
+    desk = cal.markers.desk_marker_id
+    if desk not in rest_frame.markers:
+        raise OlfcError(
+            f"the desk marker (id {desk}) is not visible with the arm resting: "
+            f"{rest_frame.rejected_markers.get(desk, 'not detected')}"
+        )
+    T_body_marker = cal.T_body_camera @ rest_frame.markers[desk].T_camera_marker
+    targets = stamp_targets(T_body_marker, TargetConfig())
+    T_body_world = invert(true_T_world_body(arm.model, arm.data))
+    marker_true = (T_body_world @ true_site_pose(arm.model, arm.data, DESK_MARKER_SITE))[:3, 3]
+    x_place_true = stamp_targets(np.block([[np.eye(3), marker_true[:, None]], [np.zeros((1, 3)), 1.0]])).x_place
+    cv2.imwrite(
+        str(out_dir / "frame_rest_desk_marker.png"),
+        cv2.cvtColor(tracker.draw(rest_image, rest_frame), cv2.COLOR_RGB2BGR),
+    )
+
+    learned = make_learned(config.variant, geo, cache_dir=cache_dir, seed=config.seed)
+    learned.learner.frozen = True
+    if config.joint_sensors:
+        source = JointSensorSource(ik)
+    else:
+        source = VisionSource(
+            arm.model,
+            arm.data,
+            camera,
+            estimator,
+            scene_cfg,
+            config.occlude_fraction,
+            np.random.default_rng(config.seed + 7),
+        )
+    routine_cfg = RoutineConfig(approach_steps=config.approach_steps, descend_max_steps=config.descend_max_steps)
+
+    handle = None
+    if viewer:
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            print(
+                "stamp-task: --viewer needs a display (DISPLAY/WAYLAND_DISPLAY unset): running headless",
+                file=sys.stderr,
+            )
+        else:
+            import mujoco.viewer
+
+            handle = mujoco.viewer.launch_passive(arm.model, arm.data)
+    total = 2 * (5 + config.approach_steps + 1 + config.descend_max_steps + 7) + (
+        config.episodes if config.learning else 0
+    )
+    bar = tqdm(total=total, desc="stamp task", disable=not progress)
+    saved: list[str] = []
+
+    def on_progress(phase, k):
+        bar.update(1)
+        bar.set_postfix_str(phase)
+        if handle is not None:
+            handle.sync()
+
+    def frame_saver(tag):
+        def save(phase, k, m):
+            if m.image is None or m.frame is None:
+                return
+            first = (phase, k) in (("approach", 0), ("descend", 0))
+            if len(saved) < config.saved_frames and (first or m.occluded or (phase == "descend" and m.theta is None)):
+                name = f"frame_{tag}_{phase}_{k:02d}{'_occluded' if m.occluded else ''}.png"
+                img = tracker.draw(m.image, m.frame)
+                cv2.imwrite(str(out_dir / name), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+                saved.append(name)
+
+        return save
+
+    def run_once(tag):
+        arm.reset()
+        tracker.T_camera_board_prev = None
+        if isinstance(source, VisionSource):
+            source.theta_prior = source.last_valid = None
+        learned.controller.reset()
+        routine = StampRoutine(
+            arm,
+            geo,
+            learned.controller,
+            source,
+            ik,
+            targets,
+            x_place_true,
+            routine_cfg,
+            None,
+            frame_saver(tag),
+            on_progress,
+        )
+        t0 = time.perf_counter()
+        result = routine.run()
+        imprint = routine.recorder.result(x_place_true)
+        return routine, result, imprint, time.perf_counter() - t0
+
+    def summary(result, imprint, wall):
+        stderr_msgs = []
+        if result.aborted:
+            stderr_msgs.append(f"routine aborted: {result.abort_reason}")
+        return {
+            "position_error_mm": _mm_list(result.approach_true),
+            "position_error_fk_mm": _mm_list(result.approach_fk),
+            "position_error_vision_mm": _mm_list(result.approach_vision),
+            "final_position_error_mm": float(result.approach_true[-1]) * 1e3 if result.approach_true else None,
+            "descent_error_mm": _mm_list(result.descent_true),
+            "contact_step": result.contact_step,
+            "contact_reason": result.contact_reason,
+            "holds": result.holds,
+            "guard_stops": result.guard_stops,
+            "aborted": result.aborted,
+            "abort_reason": result.abort_reason,
+            "outer_correction_mm": (result.outer_correction * 1e3).tolist(),
+            "tilt_correction_deg": np.rad2deg(result.tilt_correction).tolist(),
+            "imprint": imprint.to_metrics(),
+            "wall_s": wall,
+            "steps": [
+                {
+                    k: (
+                        float(v) * 1e3
+                        if k in ("error_fk", "error_vision", "error_true", "height_true") and v is not None
+                        else v
+                    )
+                    for k, v in dataclasses.asdict(r).items()
+                }
+                for r in result.steps
+            ],
+        }, stderr_msgs
+
+    routine_b, res_b, imp_b, wall_b = run_once("before")
+    before, msgs = summary(res_b, imp_b, wall_b)
+    learning = None
+    if config.learning:
+        lsum = run_learning_phase(
+            arm,
+            geo,
+            learned.controller,
+            learned.learner,
+            source,
+            ik,
+            targets.x_ref,
+            routine_b.theta_ref,
+            rng,
+            LearningConfig(config.episodes, config.trials),
+            on_progress,
+        )
+        learning = dataclasses.asdict(lsum)
+        _, res_a, imp_a, wall_a = run_once("after")
+        after, msgs_a = summary(res_a, imp_a, wall_a)
+        msgs += msgs_a
+        final_res, final_imp = res_a, imp_a
+    else:
+        after, final_res, final_imp = None, res_b, imp_b
+    bar.close()
+    if handle is not None:
+        handle.close()
+    camera.close()
+    for msg in msgs:
+        print(f"stamp-task: {msg}", file=sys.stderr)
+
+    metrics = {
+        "config": config.__dict__,
+        "seed": config.seed,
+        "body_seed": config.body_seed,
+        "calibration_file": str(calibration_file),
+        "theta_source": "joint_sensors" if config.joint_sensors else "vision",
+        "routine_config": {
+            k: (float(v) if isinstance(v, float | np.floating) else v)
+            for k, v in dataclasses.asdict(routine_cfg).items()
+        },
+        "targets": {
+            "x_place_mm": (targets.x_place * 1e3).tolist(),
+            "x_ref_mm": (targets.x_ref * 1e3).tolist(),
+            "x_place_true_mm": (x_place_true * 1e3).tolist(),
+            "x_place_estimate_error_mm": float(np.linalg.norm(targets.x_place - x_place_true) * 1e3),
+            "theta_ref_deg": np.rad2deg(routine_b.theta_ref).tolist(),
+            "theta_place_deg": np.rad2deg(routine_b.theta_place).tolist(),
+        },
+        "before": before,
+        "after": after,
+        "learning": learning,
+        "imprint": final_imp.to_metrics(),
+        "imprint_run": "after" if after is not None else "before",
+        "aborted": final_res.aborted,
+        "abort_reason": final_res.abort_reason,
+        "frames": {
+            "saved": saved,
+            "rendered": getattr(source, "frames", 0),
+            "occluded": getattr(source, "occluded_frames", 0),
+        },
+        "runtime_s": time.perf_counter() - t_start,
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for name, run in (("before learning", before), ("after learning", after)):
+        if run is not None:
+            y = [np.nan if v is None else v for v in run["position_error_mm"]]
+            ax.plot(range(len(y)), y, "o-", label=name)
+    ax.set(
+        xlabel="feedback step",
+        ylabel="‖x_ref − x_cur‖ [mm] (ground truth)",
+        yscale="log",
+        title="stamp approach: error per step",
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "error_per_step.png", dpi=100)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    xy = final_imp.face_xy * 1e3
+    ok = final_imp.touched
+    ax.scatter(xy[ok, 0], xy[ok, 1], c=final_imp.max_sphere_force[ok], cmap="viridis", s=40, label="touched")
+    ax.plot(*(x_place_true[:2] * 1e3), "r+", ms=14, mew=2, label="x_place (true)")
+    ax.plot(*(targets.x_place[:2] * 1e3), "bx", ms=10, mew=2, label="x_place (vision)")
+    if final_imp.center is not None:
+        ax.plot(*(final_imp.center[:2] * 1e3), "k*", ms=12, label="imprint centre")
+    r = scene_cfg.stamp_radius * 1e3
+    ax.add_patch(plt.Circle(tuple(x_place_true[:2] * 1e3), r, fill=False, ls="--", color="r"))
+    ax.set(
+        xlabel="x [mm]",
+        ylabel="y [mm]",
+        aspect="equal",
+        title=f"imprint: coverage {final_imp.coverage * 100:.0f} %, peak {final_imp.peak_force:.1f} N",
+    )
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "imprint_map.png", dpi=100)
+    plt.close(fig)
+    return metrics
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.floating | np.integer | np.bool_):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
 def task_main(argv: list[str] | None = None) -> int:
-    """Placeholder of `stamp-task` (issue 6)."""
-    print("stamp-task is not implemented yet (issue 6)")
-    return 2
+    """`stamp-task`: the stamp routine before/after online learning; bad input: one-line error, exit code 2."""
+    p = argparse.ArgumentParser(prog="stamp-task", description="The stamp task (paper Fig. 10) in simulation.")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--seed", type=int, default=0, help="seed of learning targets, occlusion, sensors (default 0)")
+    p.add_argument("--body-seed", type=int, default=0, help="seed of the body's manufacturing errors (default 0)")
+    p.add_argument("--calibration", type=Path, default=None, help="calibration.json (default: calibrate first)")
+    p.add_argument("--marker-offset-mm", type=float, default=0.0, help="shift desk marker and paper along x [mm]")
+    p.add_argument("--no-learning", action="store_true", help="skip the learning phase and the after run")
+    p.add_argument("--episodes", type=int, default=10, help="learning episodes (default 10)")
+    p.add_argument("--trials", type=int, default=5, help="feedback trials per learning episode (default 5)")
+    p.add_argument("--occlude-fraction", type=float, default=0.0, help="fraction of frames with the hand board hidden")
+    p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
+    p.add_argument("--approach-steps", type=int, default=15, help="approach step limit (default 15)")
+    p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
+    p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    p.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
+    p.add_argument(
+        "--variant",
+        default="B",
+        help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
+    )
+    args = p.parse_args(argv)
+    try:
+        cfg = TaskConfig(
+            seed=args.seed,
+            body_seed=args.body_seed,
+            width=args.width,
+            height=args.height,
+            marker_offset_mm=args.marker_offset_mm,
+            learning=not args.no_learning,
+            episodes=args.episodes,
+            trials=args.trials,
+            occlude_fraction=args.occlude_fraction,
+            joint_sensors=args.joint_sensors,
+            approach_steps=args.approach_steps,
+            variant=args.variant,
+        )
+        m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
+    except (OlfcError, ValueError, OSError) as exc:
+        print(f"stamp-task: error: {exc}", file=sys.stderr)
+        return 2
+
+    def last(run):
+        v = None if run is None else run["final_position_error_mm"]
+        return "n/a" if v is None else f"{v:.1f}"
+
+    imp = m["imprint"]
+    ce = "n/a" if imp["center_error_mm"] is None else f"{imp['center_error_mm']:.1f}"
+    print(
+        f"approach error before {last(m['before'])} mm, after {last(m['after'])} mm; imprint centre {ce} mm from "
+        f"x_place, peak {imp['peak_force_N']:.1f} N, mean {imp['mean_force_N']:.1f} N, coverage "
+        f"{imp['coverage'] * 100:.0f} %; {m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
+        + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
+    )
+    return 0

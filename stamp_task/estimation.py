@@ -15,24 +15,48 @@ import numpy as np
 
 from olfc.body import BodyState
 from olfc.geometric import GeometricModel
+from olfc.sim.muscle import WireLaw
 from stamp_task.kinematics import ArmKinematics, IKConfig, IKResult
 from stamp_task.vision import FrameObservation, MarkerTracker
 
 __all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_lengths"]
 
 
+#: Weight of a slack muscle's length in the muscle-length fit (its motor length only bounds its path).
+_SLACK_WEIGHT = 0.05
+
+
 def theta_from_lengths(
-    geo: GeometricModel, length: np.ndarray, limits: np.ndarray, theta0: np.ndarray | None = None, iterations: int = 15
+    geo: GeometricModel,
+    length: np.ndarray,
+    limits: np.ndarray,
+    theta0: np.ndarray | None = None,
+    iterations: int = 15,
+    tension: np.ndarray | None = None,
+    wire: WireLaw | None = None,
+    zero_tension_N: float = 20.0,
 ) -> np.ndarray:
-    """θ [rad] (5,) whose design motor lengths best match `length` [m] (10,): damped Gauss-Newton, clipped to limits."""
+    """θ [rad] (5,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits.
+
+    Without `tension` the motor lengths `length` [m] (10,) are matched to `geo.motor_lengths(θ)`. With the measured
+    tensions [N] (10,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
+    (relative to the x(f_zero) of the zero-posture calibration), and slack muscles (< 1 N), whose motor length only
+    bounds their path, are down-weighted: slack and co-contraction then no longer bias the guess.
+    """
+    target, weight = np.asarray(length, float), np.ones(len(length))
+    if tension is not None:
+        wire = wire or WireLaw()
+        f = np.asarray(tension, float)
+        target = target + wire.elongation(f) - wire.elongation(zero_tension_N)
+        weight = np.where(f < 1.0, _SLACK_WEIGHT, 1.0)
     if theta0 is None:  # several starts (rest, working posture, deep flexion): keep the best fit
         starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
-        fits = [theta_from_lengths(geo, length, limits, s, iterations) for s in starts]
-        return min(fits, key=lambda t: float(np.linalg.norm(geo.motor_lengths(t) - length)))
+        fits = [theta_from_lengths(geo, length, limits, s, iterations, tension, wire, zero_tension_N) for s in starts]
+        return min(fits, key=lambda t: float(np.linalg.norm(weight * (geo.motor_lengths(t) - target))))
     theta = np.asarray(theta0, float).copy()
     for _ in range(iterations):
-        r = geo.motor_lengths(theta) - length
-        J = geo.jacobian(theta)
+        r = weight * (geo.motor_lengths(theta) - target)
+        J = weight[:, None] * geo.jacobian(theta)
         step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(5), J.T @ r)
         theta = np.clip(theta - step, limits[:, 0], limits[:, 1])
         if np.linalg.norm(step) < 1e-7:
@@ -81,19 +105,24 @@ class JointEstimator:
     def __repr__(self) -> str:
         return f"JointEstimator({self.tracker!r})"
 
-    def estimate(self, image: np.ndarray, state: BodyState) -> JointEstimate:
-        """Estimate θ from `image` (RGB) and `state.length`."""
+    def estimate(self, image: np.ndarray, state: BodyState, theta_prior: np.ndarray | None = None) -> JointEstimate:
+        """Estimate θ from `image` (RGB) and `state.length`.
+
+        `theta_prior` [rad] (5,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
+        for flip rejection and as the IK start (the guess is still computed and checked against).
+        """
         cfg, cal = self.config, self.tracker.calibration
-        theta_init = theta_from_lengths(self.geo, state.length, self.limits)
-        # Prior board pose for flip rejection: predicted from the muscle-length guess.
-        T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_init) @ cal.T_hand_board
+        theta_init = theta_from_lengths(self.geo, state.length, self.limits, tension=state.tension)
+        theta_start = theta_init if theta_prior is None else np.asarray(theta_prior, float)
+        # Prior board pose for flip rejection: predicted from the prior posture.
+        T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_start) @ cal.T_hand_board
         t0 = time.perf_counter()
         frame = self.tracker.observe(image, T_camera_board_prior)
         t1 = time.perf_counter()
         board = frame.board
         if not board.observed:
             return JointEstimate(None, False, f"not observed: {board.reason}", theta_init, None, frame, t1 - t0, 0.0)
-        ik = self.kin.ik(self.tracker.T_body_hand(board), theta_init, cfg.ik)
+        ik = self.kin.ik(self.tracker.T_body_hand(board), theta_start, cfg.ik)
         t2 = time.perf_counter()
         reasons = []
         if len(board.marker_ids) < cfg.min_board_markers:
@@ -105,7 +134,12 @@ class JointEstimator:
         std = self.kin.joint_std(ik.q, np.asarray(cfg.pose_std), cfg.ik)
         if std.max() > cfg.max_joint_std:
             reasons.append(f"ill-conditioned (predicted joint std {np.rad2deg(std.max()):.1f} deg)")
+        # Consistency: θ_est must agree with the muscle-length guess or, when given, with the prior (the last
+        # valid estimate): a flipped board pose agrees with neither, while slack can mislead the guess alone.
         gap = np.abs(ik.q - theta_init).max()
+        if theta_prior is not None:
+            gap = min(gap, float(np.abs(ik.q - np.asarray(theta_prior, float)).max()))
         if gap > cfg.max_prior_disagreement:
-            reasons.append(f"{np.rad2deg(gap):.0f} deg from the muscle-length guess")
+            what = "the muscle-length guess" + (" and the prior" if theta_prior is not None else "")
+            reasons.append(f"{np.rad2deg(gap):.0f} deg from {what}")
         return JointEstimate(ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1)

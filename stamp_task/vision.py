@@ -123,10 +123,12 @@ class FrameObservation:
 @dataclass(frozen=True)
 class FlipPolicy:
     """Planar-pose disambiguation: accept the best solution if the other's reprojection error is at least
-    `min_error_ratio` times larger; otherwise pick the one within `max_prior_deg` [deg] of the prior pose."""
+    `min_error_ratio` times larger (unless it contradicts the prior by more than `veto_prior_deg` [deg] while
+    the other solution fits it); otherwise pick the one within `max_prior_deg` [deg] of the prior pose."""
 
     min_error_ratio: float = 2.0
     max_prior_deg: float = 20.0
+    veto_prior_deg: float = 45.0
     error_floor_px: float = 0.05
 
 
@@ -147,7 +149,7 @@ def select_planar_solution(
     if T_prior is not None:
         angles = [np.rad2deg(rotation_angle(T_prior[:3, :3].T @ P[:3, :3])) for P in poses]
     if ratio >= policy.min_error_ratio:
-        if T_prior is not None and angles[best] > policy.max_prior_deg and angles[other] <= policy.max_prior_deg:
+        if T_prior is not None and angles[best] > policy.veto_prior_deg and angles[other] <= policy.max_prior_deg:
             return None, ratio, f"best planar solution is {angles[best]:.0f} deg from the prior, the other fits it"
         return best, ratio, ""
     if T_prior is None:

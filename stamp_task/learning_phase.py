@@ -1,0 +1,121 @@
+"""Online learning phase between the before- and after-learning stamp runs (paper Fig. 10).
+
+`n_episodes` episodes of `n_trials` feedback steps each: the stamp is moved (feed-forward, through the
+guard) to a random start 40–60 mm from x_ref, then Type B steps toward a random near-stamp target
+(x_ref ± `target_box` [m], stamp axis vertical) with the learner on. θ_cur comes from the same source as
+the routine (vision θ_est or joint sensors); a step without a valid estimate issues no command and
+is not learned. Units m, rad.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from olfc.control.safety import SafetyGuard
+from olfc.errors import OlfcError
+from stamp_task.targets import StampIK
+
+__all__ = ["LearningConfig", "LearningSummary", "run_learning_phase"]
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Episodes, trials per episode, target box half-widths (x, y, z) [m], start distance range [m]."""
+
+    n_episodes: int = 10
+    n_trials: int = 5
+    target_box: tuple[float, float, float] = (0.03, 0.03, 0.02)
+    start_distance: tuple[float, float] = (0.04, 0.06)
+    relief_tension: float = 300.0
+
+    def __post_init__(self) -> None:
+        if self.n_episodes < 0 or self.n_trials < 1:
+            raise OlfcError(f"learning needs n_episodes >= 0 and n_trials >= 1, got {self.n_episodes}, {self.n_trials}")
+
+
+@dataclass(frozen=True)
+class LearningSummary:
+    """Counts of the phase: episodes run, feedback commands, learned transitions, learner updates, holds,
+    guard stops; per-episode final joint error [deg] (NaN if the last frame had no estimate)."""
+
+    episodes: int
+    commands: int
+    learned: int
+    updates: int
+    holds: int
+    guard_stops: int
+    final_error_deg: list[float]
+
+
+def run_learning_phase(
+    arm,
+    geo,
+    controller,
+    learner,
+    source,
+    ik: StampIK,
+    x_ref: np.ndarray,
+    theta_hint: np.ndarray,
+    rng: np.random.Generator,
+    config: LearningConfig | None = None,
+    progress: Callable | None = None,
+) -> LearningSummary:
+    """Run the phase on `arm` (above the desk) with `learner` observing every executed feedback command."""
+    cfg = config or LearningConfig()
+    guard = SafetyGuard()
+    learner.frozen = False
+    updates0 = learner.updates
+    commands = learned = holds = stops = 0
+    finals: list[float] = []
+    state = arm.state()
+
+    def relieve(st):
+        for _ in range(20):
+            over = st.tension > cfg.relief_tension
+            if not over.any():
+                return st
+            st = guard.execute(arm, st, 0.003 * over.astype(float), duration=1.0).state
+        return st
+
+    box = np.asarray(cfg.target_box, float)
+    for ep in range(cfg.n_episodes):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        d[2] = abs(d[2])  # starts above or level with x_ref (never toward the desk)
+        x_start = x_ref + rng.uniform(*cfg.start_distance) * d
+        x_goal = x_ref + rng.uniform(-box, box)
+        r_start = ik.solve(x_start, theta_hint, check=False)
+        r_goal = ik.solve(x_goal, theta_hint, check=False)
+        if r_start.position_error > 0.002 or r_goal.position_error > 0.002:
+            continue
+        out = guard.execute(arm, state, geo.motor_lengths(r_start.theta) - state.length_ref)
+        stops += int(out.stopped)
+        state = relieve(out.state)
+        controller.reset()
+        m = source.measure(state)
+        for _ in range(cfg.n_trials):
+            if m.theta is None:
+                holds += 1
+                m = source.measure(state)
+                continue
+            theta_before, tension_before, l_before = m.theta, state.tension, state.length_ref
+            out = guard.execute(
+                arm, state, controller.delta_length(dataclasses.replace(state, theta=m.theta), r_goal.theta)
+            )
+            commands += 1
+            stops += int(out.stopped)
+            state = relieve(out.state)
+            m = source.measure(state)
+            if not out.stopped and m.theta is not None:
+                # the executed change includes the co-contraction relief
+                learner.observe(theta_before, m.theta, state.length_ref - l_before, tension_before)
+                learned += 1
+        finals.append(float(np.rad2deg(np.linalg.norm(m.theta - r_goal.theta))) if m.theta is not None else np.nan)
+        if progress is not None:
+            progress("learning", ep)
+    learner.frozen = True
+    return LearningSummary(cfg.n_episodes, commands, learned, learner.updates - updates0, holds, stops, finals)

@@ -1,0 +1,509 @@
+"""The stamp routine (paper Fig. 10): waypoint → feedback approach to x_ref → stepped descent → press (rocking) → lift.
+
+Feedback only, as in the paper: no feed-forward move to the target. Fixed joint-space waypoints take the
+arm from the hanging pose up beside and over the desk (the stamp would otherwise jam under the desk edge).
+Each feedback step: θ_cur (vision θ_est by default, or the joint sensors) → Type B Δl toward θ_ref
+(5-constraint IK of the current target) → SafetyGuard (C_length, tension limit) → command at rest →
+re-estimate. A step whose frame gives no valid estimate issues no command (hold). Muscles above
+`relief_tension` are lengthened a little after a free-space command (co-contraction relief: the design
+model underestimates wrapped paths). An outer Cartesian loop moves the IK target by the error between
+x_ref and the stamp face position measured by vision (hand board + the stamp's design offset).
+
+Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
+the paper, a stall (a 10 mm descent step that moved the face less than `stall_fraction` of it) or a
+tension rise. In contact the feedback stops: the press is a fixed length offset (IK of x_place
+`press_depth` below the paper minus IK at the surface), then rocking (the same with the stamp axis tilted
+± `rock_deg`), then a lift back to the approach lengths. Frames: body (torso) frame; SI units inside.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from calibration.transforms import invert
+from olfc.body import BodyState
+from olfc.control.safety import GuardedOutcome, SafetyGuard
+from olfc.errors import OlfcError
+from olfc.geometric import GeometricModel
+from stamp_task.estimation import JointEstimator
+from stamp_task.imprint import ImprintRecorder
+from stamp_task.scene import SceneConfig
+from stamp_task.targets import StampIK, StampTargets
+from stamp_task.vision import FrameObservation, SceneCamera
+
+__all__ = [
+    "WAYPOINTS_DEG",
+    "JointSensorSource",
+    "Measurement",
+    "RoutineConfig",
+    "RoutineResult",
+    "StampRoutine",
+    "StepRecord",
+    "VisionSource",
+]
+
+#: Joint-space waypoints [deg] from the hanging pose: raise the arm sideways, bend the elbow, swing over the desk.
+WAYPOINTS_DEG: tuple[tuple[float, ...], ...] = (
+    (30.0, 0.0, 0.0, 0.0, 0.0),
+    (60.0, 0.0, 0.0, 0.0, 0.0),
+    (60.0, 0.0, 0.0, -60.0, 0.0),
+    (60.0, 0.0, 0.0, -120.0, 0.0),
+    (50.0, -5.0, -25.0, -120.0, 30.0),
+)
+
+
+@dataclass(frozen=True)
+class RoutineConfig:
+    """Routine settings (SI: m, rad, N, s).
+
+    approach_steps / approach_tol: step limit and tolerance on ‖x_ref − x_cur‖ (vision) of the approach;
+    descend_step: height decrement per descent step; descend_max_steps; contact_margin: contact when the
+    measured face is this close to the paper; stall_fraction: contact when a descent step moved the face
+    less than this fraction of the commanded drop; contact_tension: contact when a tension exceeds it;
+    press_depth: commanded depth below the paper; rock_deg: rocking tilt [deg]; rock_cycles;
+    c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
+    outer_gain: gain of the Cartesian target correction; outer_max: its largest total shift;
+    outer_joint_gate: correct only when ‖θ_ref − θ_cur‖ is below this [rad]; max_holds: consecutive
+    frames without a valid estimate before the routine aborts; command_duration.
+    """
+
+    approach_steps: int = 15
+    approach_tol: float = 0.003
+    descend_step: float = 0.01
+    descend_max_steps: int = 16
+    level_tol: float = 0.004
+    level_max_steps: int = 2
+    contact_margin: float = 0.003
+    stall_fraction: float = 0.3
+    contact_tension: float = 600.0
+    press_depth: float = 0.010
+    rock_deg: float = 3.0
+    rock_cycles: int = 1
+    c_length: float = 0.1
+    relief_tension: float = 300.0
+    relief_step: float = 0.003
+    outer_gain: float = 0.5
+    outer_max: float = 0.03
+    outer_joint_gate: float = np.deg2rad(3.0)
+    max_holds: int = 10
+    command_duration: float = 3.0
+
+    def __post_init__(self) -> None:
+        if self.approach_steps < 1 or self.descend_max_steps < 1:
+            raise OlfcError(
+                f"step limits must be >= 1, got approach {self.approach_steps}, descend {self.descend_max_steps}"
+            )
+        if not self.descend_step > 0 or not self.press_depth >= 0:
+            raise OlfcError(
+                f"descend_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, {self.press_depth}"
+            )
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One sensing step: θ_cur [rad] (None = hold), reason if invalid, vision face position [m] (None if
+    not observed), the image and its detections (vision only), whether the board was hidden on purpose."""
+
+    theta: np.ndarray | None
+    reason: str
+    x_face: np.ndarray | None
+    image: np.ndarray | None = None
+    frame: FrameObservation | None = None
+    occluded: bool = False
+    axis: np.ndarray | None = None
+
+
+class VisionSource:
+    """θ_cur from the head camera: render (optionally with the hand board hidden), θ_est, face position.
+
+    `occlude_fraction` of the frames are rendered with the hand-board geoms moved to a hidden group
+    (rng-seeded). The face position is T_body_camera · T_camera_board · T_board_face with the stamp's
+    design offset from the board (`SceneConfig`)."""
+
+    name = "vision"
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        camera: SceneCamera,
+        estimator: JointEstimator,
+        scene: SceneConfig,
+        occlude_fraction: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        if not 0.0 <= occlude_fraction <= 1.0:
+            raise OlfcError(f"occlude fraction must be within [0, 1], got {occlude_fraction}")
+        self.model, self.data, self.camera, self.estimator = model, data, camera, estimator
+        self.occlude_fraction = occlude_fraction
+        self.rng = rng or np.random.default_rng(0)
+        board_geoms = [i for i in range(model.ngeom) if model.geom(i).name.startswith(("hand_marker_", "hand_board_"))]
+        self._board_geoms = np.array(board_geoms, dtype=int)
+        self._board_groups = model.geom_group[self._board_geoms].copy()
+        self.face_board = invert(scene.T_hand_board) @ np.append(scene.stamp_face_center_hand, 1.0)
+        self.axis_board = scene.T_hand_board[:3, :3].T @ np.array([1.0, 0.0, 0.0])  # stamp axis = hand +x
+        self.theta_prior: np.ndarray | None = None
+        self.last_valid: np.ndarray | None = None
+        self.frames = 0
+        self.occluded_frames = 0
+
+    def render(self, occlude: bool = False) -> np.ndarray:
+        """RGB image of the current state; with `occlude` the hand board is not drawn."""
+        if occlude:
+            self.model.geom_group[self._board_geoms] = 5
+        try:
+            return self.camera.render(self.data)
+        finally:
+            self.model.geom_group[self._board_geoms] = self._board_groups
+
+    def measure(self, state: BodyState) -> Measurement:
+        occlude = bool(self.rng.random() < self.occlude_fraction)
+        self.frames += 1
+        self.occluded_frames += int(occlude)
+        image = self.render(occlude)
+        est = self.estimator.estimate(image, state, self.theta_prior)
+        board = est.frame.board
+        x_face, axis = None, None
+        if board.observed:
+            T_body_board = self.estimator.tracker.T_body_board(board)
+            x_face = (T_body_board @ self.face_board)[:3]
+            axis = T_body_board[:3, :3] @ self.axis_board
+        if not est.valid or est.theta is None:
+            # next frame: alternate between the muscle-length guess and the last valid estimate as the prior
+            self.theta_prior = self.last_valid if self.theta_prior is None else None
+            return Measurement(None, est.reason or "no estimate", x_face, image, est.frame, occlude, axis)
+        self.theta_prior = self.last_valid = est.theta
+        return Measurement(est.theta, "", x_face, image, est.frame, occlude, axis)
+
+
+class JointSensorSource:
+    """θ_cur from the joint sensors (`state.theta`); the face position from design FK."""
+
+    name = "joint_sensors"
+
+    def __init__(self, ik: StampIK) -> None:
+        self.ik = ik
+
+    def measure(self, state: BodyState) -> Measurement:
+        if state.theta is None:
+            return Measurement(None, "the body has no joint sensors", None)
+        x_face, axis = self.ik.face_pose(state.theta)
+        return Measurement(state.theta, "", x_face, axis=axis)
+
+
+@dataclass
+class StepRecord:
+    """One routine step. Errors [m]: ‖x_target − x_cur‖ with x_cur from FK(θ_cur) (`error_fk`), from vision
+    (`error_vision`) and from ground truth (`error_true`); `commanded` False = held (reason says why)."""
+
+    phase: str
+    index: int
+    commanded: bool
+    reason: str
+    error_fk: float | None
+    error_vision: float | None
+    error_true: float
+    height_true: float
+    max_tension: float
+    occluded: bool = False
+    stopped: bool = False
+    tilt_true_deg: float = float("nan")
+
+
+@dataclass
+class RoutineResult:
+    """All steps, the approach error curves [m] per step, contact, imprint samples and abort status."""
+
+    steps: list[StepRecord] = field(default_factory=list)
+    approach_fk: list[float | None] = field(default_factory=list)
+    approach_true: list[float] = field(default_factory=list)
+    approach_vision: list[float | None] = field(default_factory=list)
+    descent_true: list[float] = field(default_factory=list)
+    contact_step: int | None = None
+    contact_reason: str = ""
+    aborted: bool = False
+    abort_reason: str = ""
+    holds: int = 0
+    guard_stops: list[str] = field(default_factory=list)
+    outer_correction: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tilt_correction: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    theta_ref: np.ndarray | None = None
+
+
+class StampRoutine:
+    """Runs the stamp routine on `arm` (a SimulatedArm with the stamp scene; ground truth read for metrics only).
+
+    Args:
+        arm: the body (needs `.model`, `.data` for the imprint and ground truth).
+        geo: geometric model (waypoint and press length offsets).
+        controller: feedback controller (`delta_length(state, θ_ref)`), e.g. Type B.
+        source: `VisionSource` or `JointSensorSource`.
+        ik: 5-constraint stamp IK; targets: x_place / x_ref from the desk marker.
+        x_place_true: true placement point [m] (metrics only).
+        learner: optional online learner observing each executed free-space command.
+        on_frame: optional callback(phase, index, measurement) (e.g. to save annotated frames).
+        progress: optional callback(phase, index) for a progress display.
+    """
+
+    def __init__(
+        self,
+        arm,
+        geo: GeometricModel,
+        controller,
+        source,
+        ik: StampIK,
+        targets: StampTargets,
+        x_place_true: np.ndarray,
+        config: RoutineConfig | None = None,
+        learner=None,
+        on_frame: Callable | None = None,
+        progress: Callable | None = None,
+    ) -> None:
+        self.arm, self.geo, self.controller, self.source, self.ik = arm, geo, controller, source, ik
+        self.targets, self.x_place_true = targets, np.asarray(x_place_true, float)
+        self.config = config or RoutineConfig()
+        self.learner, self.on_frame, self.progress = learner, on_frame, progress
+        self.guard = SafetyGuard(self.config.c_length)
+        self.T_body_world = invert(_T_world_body(arm.model, arm.data))
+        self.face_site = arm.model.site("stamp_face").id
+        self.recorder = ImprintRecorder(arm.model, arm.data, self.T_body_world)
+        # Reachability of every target before anything moves (raises UnreachableTargetError).
+        self.theta_ref = ik.solve(targets.x_ref, np.deg2rad(WAYPOINTS_DEG[-1])).theta
+        self.theta_place = ik.solve(targets.x_place, self.theta_ref).theta
+        ik.solve(targets.x_place - np.array([0.0, 0.0, self.config.press_depth]), self.theta_place)
+
+    # --------------------------------------------------------------------------- helpers
+    def true_tilt(self) -> float:
+        """Ground-truth angle [rad] between the stamp axis (hand +x) and the vertical (metrics only)."""
+        R_world_hand = self.arm.data.xmat[self.arm.model.body("hand").id].reshape(3, 3)
+        a = self.T_body_world[:3, :3] @ R_world_hand[:, 0]
+        return float(np.arccos(np.clip(a[2], -1.0, 1.0)))
+
+    def _outer(self, m: Measurement, x_target: np.ndarray, theta_ref: np.ndarray, horizontal: bool) -> None:
+        """Update the IK target shift [m] and tilt command [rad] from the vision-measured face pose."""
+        c = self.config
+        if m.x_face is None or m.theta is None or np.linalg.norm(theta_ref - m.theta) >= c.outer_joint_gate:
+            return
+        e = x_target - m.x_face
+        if horizontal:
+            e[2] = 0.0
+        shift = self.shift + c.outer_gain * e
+        n = float(np.linalg.norm(shift))
+        self.shift = shift if n <= c.outer_max else shift * (c.outer_max / n)
+        if m.axis is not None:  # axis ≈ (ry, −rx, 1): command the opposite tilt
+            tilt = self.tilt - c.outer_gain * np.array([-m.axis[1], m.axis[0]])
+            self.tilt = np.clip(tilt, -np.deg2rad(5.0), np.deg2rad(5.0))
+
+    def _solve(self, x: np.ndarray, theta0: np.ndarray, tilt=None) -> np.ndarray:
+        """IK of the corrected target; keeps θ0 when the solution jumps (> 20 deg) or fails badly."""
+        t = tuple(self.tilt if tilt is None else tilt)
+        r = self.ik.solve(x + self.shift, theta0, tilt=t, check=False)
+        if r.position_error > 0.005 or np.abs(r.theta - theta0).max() > np.deg2rad(20.0):
+            r = self.ik.solve(x + self.shift, theta0, tilt=(0.0, 0.0), check=False)
+        return r.theta
+
+    def true_face(self) -> np.ndarray:
+        """Ground-truth stamp face centre [m] (3,) in the body frame (metrics only)."""
+        return self.T_body_world[:3, :3] @ self.arm.data.site_xpos[self.face_site] + self.T_body_world[:3, 3]
+
+    def _relieve(self, state: BodyState) -> BodyState:
+        c = self.config
+        for _ in range(20):
+            over = state.tension > c.relief_tension
+            if not over.any():
+                break
+            out = self.guard.execute(self.arm, state, c.relief_step * over.astype(float), duration=1.0)
+            state = out.state
+        return state
+
+    def _execute(self, state: BodyState, delta: np.ndarray, result: RoutineResult, relieve: bool = True):
+        out: GuardedOutcome = self.guard.execute(self.arm, state, delta, self.config.command_duration)
+        if out.stopped:
+            result.guard_stops.append(out.stop_reason)
+        state = out.state
+        if relieve:
+            state = self._relieve(state)
+        return out, state
+
+    def _record(self, result, phase, k, commanded, reason, m: Measurement, x_target, state, stopped=False):
+        xt = self.true_face()
+        e_fk = None if m.theta is None else float(np.linalg.norm(x_target - self.ik.face_pose(m.theta)[0]))
+        e_vis = None if m.x_face is None else float(np.linalg.norm(x_target - m.x_face))
+        rec = StepRecord(
+            phase,
+            k,
+            commanded,
+            reason,
+            e_fk,
+            e_vis,
+            float(np.linalg.norm(x_target - xt)),
+            float(xt[2]),
+            float(state.tension.max()),
+            m.occluded,
+            stopped,
+            float(np.rad2deg(self.true_tilt())),
+        )
+        result.steps.append(rec)
+        if self.on_frame is not None:
+            self.on_frame(phase, k, m)
+        if self.progress is not None:
+            self.progress(phase, k)
+        return rec
+
+    def _abort(self, result: RoutineResult, state: BodyState, reason: str) -> RoutineResult:
+        """Relax the arm (lengthen every muscle until no tension is high) and record why."""
+        result.aborted, result.abort_reason = True, reason
+        self._relieve(dataclasses.replace(state))
+        return result
+
+    # --------------------------------------------------------------------------- phases
+    def reach_waypoints(self, state: BodyState, result: RoutineResult) -> BodyState:
+        """Feed-forward through the fixed joint-space waypoints (no target information used)."""
+        for k, deg in enumerate(WAYPOINTS_DEG):
+            delta = self.geo.motor_lengths(np.deg2rad(deg)) - state.length_ref
+            _, state = self._execute(state, delta, result)
+            if self.progress is not None:
+                self.progress("waypoint", k)
+        return state
+
+    def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, learn: bool):
+        """One guarded Type B step from θ_cur = m.theta; the learner observes it after re-measuring."""
+        s = dataclasses.replace(state, theta=m.theta)
+        delta = self.controller.delta_length(s, theta_ref)
+        out, new_state = self._execute(state, delta, result)
+        return out, new_state
+
+    def run(self, state: BodyState | None = None, waypoints: bool = True) -> RoutineResult:
+        """The whole routine; returns the record (never raises on tension stops or lost frames)."""
+        c = self.config
+        result = RoutineResult(theta_ref=self.theta_ref)
+        self.shift, self.tilt = np.zeros(3), np.zeros(2)
+        state = state or self.arm.state()
+        if waypoints:
+            state = self.reach_waypoints(state, result)
+        # ---- approach: feedback to x_ref
+        x_ref = self.targets.x_ref
+        theta_ref = self.theta_ref
+        holds = 0
+        m = self.source.measure(state)
+        for k in range(c.approach_steps + 1):
+            if m.theta is None:
+                holds += 1
+                result.holds += 1
+                rec = self._record(result, "approach", k, False, f"hold: {m.reason}", m, x_ref, state)
+                result.approach_fk.append(None)
+                result.approach_true.append(rec.error_true)
+                result.approach_vision.append(rec.error_vision)
+                if holds > c.max_holds:
+                    return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
+                m = self.source.measure(state)
+                continue
+            holds = 0
+            last = k == c.approach_steps
+            rec = self._record(result, "approach", k, not last, "", m, x_ref, state)
+            result.approach_fk.append(rec.error_fk)
+            result.approach_true.append(rec.error_true)
+            result.approach_vision.append(rec.error_vision)
+            if last or (rec.error_vision is not None and rec.error_vision <= c.approach_tol):
+                rec.commanded = False
+                break
+            self._outer(m, x_ref, theta_ref, horizontal=False)
+            theta_ref = self._solve(x_ref, theta_ref)
+            theta_before, tension_before, l_before = m.theta, state.tension, state.length_ref
+            out, state = self.feedback_step(state, theta_ref, m, result, True)
+            rec.stopped = out.stopped
+            m = self.source.measure(state)
+            if self.learner is not None and not out.stopped and m.theta is not None:
+                # the executed change includes the co-contraction relief
+                self.learner.observe(theta_before, m.theta, state.length_ref - l_before, tension_before)
+        # ---- descent: feedback every `descend_step` until contact
+        surface = self.targets.x_place[2]
+        h = self.targets.x_ref[2] - surface
+        prev_z = None
+        holds = 0
+        at_level = 0
+        for k in range(c.descend_max_steps):
+            if m.theta is None:
+                holds += 1
+                result.holds += 1
+                self._record(result, "descend", k, False, f"hold: {m.reason}", m, self.targets.x_place, state)
+                if holds > c.max_holds:
+                    return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
+                m = self.source.measure(state)
+                continue
+            holds = 0
+            contact = ""
+            if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin:
+                contact = f"measured face {1e3 * (m.x_face[2] - surface):.1f} mm above the paper"
+            elif state.tension.max() > c.contact_tension:
+                contact = f"tension {state.tension.max():.0f} N > {c.contact_tension:.0f} N"
+            elif prev_z is not None and m.x_face is not None and h <= 1e-9:
+                drop = prev_z - float(m.x_face[2])
+                if drop < c.stall_fraction * c.descend_step:
+                    contact = f"stall: face moved {drop * 1e3:.1f} mm on a {c.descend_step * 1e3:.0f} mm step"
+            x_level = self.targets.x_place + np.array([0.0, 0.0, h])
+            rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
+            result.descent_true.append(rec.error_true)
+            if contact:
+                result.contact_step, result.contact_reason = k, contact
+                break
+            self._outer(m, x_level, theta_ref, horizontal=True)
+            prev_z = None if m.x_face is None else float(m.x_face[2])
+            e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
+            at_level += 1
+            if k == 0 or e_xy <= c.level_tol or at_level >= c.level_max_steps:  # next level down
+                h, at_level = max(h - c.descend_step, -c.descend_step), 0
+            else:
+                prev_z = None  # a correction step at the same level is not a descent (no stall test)
+            theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
+            out, state = self.feedback_step(state, theta_ref, m, result, False)
+            rec.stopped = out.stopped
+            m = self.source.measure(state)
+        if result.contact_step is None:
+            result.contact_reason = "no contact detected within the descent step limit (pressing anyway)"
+        result.outer_correction = self.shift.copy()
+        result.tilt_correction = self.tilt.copy()
+        # ---- press and rocking: fixed length offsets, feedback frozen; sample the imprint at rest
+        l_contact = state.length_ref.copy()
+        theta_surface = self._solve(self.targets.x_place, theta_ref)
+        l_surface = self.geo.motor_lengths(theta_surface)
+        x_press = self.targets.x_place - np.array([0.0, 0.0, c.press_depth])
+        r = np.deg2rad(c.rock_deg)
+        rocks = [(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
+        tilts = [(0.0, 0.0)] + [t for _ in range(c.rock_cycles) for t in rocks] + [(0.0, 0.0)]
+        for k, dt in enumerate(tilts):
+            theta_p = self._solve(x_press, theta_surface, tilt=self.tilt + np.array(dt))
+            target = l_contact + self.geo.motor_lengths(theta_p) - l_surface
+            out, state = self._execute(state, target - state.length_ref, result, relieve=False)
+            self.recorder.sample()
+            m_p = Measurement(None, "press (feedback frozen)", None)
+            self._record(
+                result,
+                "press",
+                k,
+                True,
+                f"rock {np.rad2deg(dt[0]):.0f}/{np.rad2deg(dt[1]):.0f} deg",
+                m_p,
+                self.targets.x_place,
+                state,
+                out.stopped,
+            )
+        # ---- lift: back to the lengths held at contact, then up by the approach height
+        out, state = self._execute(state, l_contact - state.length_ref, result)
+        lift = self.geo.motor_lengths(self._solve(x_ref, theta_surface)) - l_surface
+        out, state = self._execute(state, lift, result)
+        self._record(result, "lift", 0, True, "", Measurement(None, "lift", None), x_ref, state)
+        return result
+
+
+def _T_world_body(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    bid = model.body("torso").id
+    T = np.eye(4)
+    T[:3, :3] = data.xmat[bid].reshape(3, 3)
+    T[:3, 3] = data.xpos[bid]
+    return T

@@ -1,0 +1,206 @@
+"""Stamp targets: x_place / x_ref from the desk marker, and θ_ref by 5-constraint IK.
+
+Frames: body (torso) frame, x forward, y left, z up; units m, rad. The desk marker pose
+T_body_marker comes from one observation with the arm resting (the hand later hides the marker).
+x_place is the point on the paper `place_offset` (50 mm) from the marker centre toward the robot
+(the horizontal direction from the marker to the body origin), on the paper surface (the marker plate
+is `marker_thickness` thick above the paper). x_ref is `approach_height` (50 mm) above x_place.
+
+θ_ref solves five constraints with the design kinematics: the stamp face centre at the target point
+(3) and the stamp axis (hand +x, which points from the face up the handle) vertical (2), by damped
+least squares clipped to the joint limits. A target that cannot be met within tolerance is an
+`UnreachableTargetError`, raised before anything moves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from olfc.errors import OlfcError
+from stamp_task.kinematics import ArmKinematics
+
+__all__ = [
+    "StampIK",
+    "StampIKResult",
+    "StampTargets",
+    "TargetConfig",
+    "UnreachableTargetError",
+    "stamp_targets",
+]
+
+
+class UnreachableTargetError(OlfcError):
+    """The stamp target cannot be reached within the joint limits (residual above tolerance)."""
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    """Target geometry [m]: distance of x_place from the marker toward the robot, x_ref above x_place,
+    and the marker plate thickness above the paper surface."""
+
+    place_offset: float = 0.05
+    approach_height: float = 0.05
+    marker_thickness: float = 0.001
+
+
+@dataclass(frozen=True)
+class StampTargets:
+    """x_place, x_ref [m] (3,) in the body frame and the marker position they were built from."""
+
+    x_place: np.ndarray
+    x_ref: np.ndarray
+    marker_position: np.ndarray
+    toward_robot: np.ndarray
+
+
+def stamp_targets(T_body_marker: np.ndarray, config: TargetConfig | None = None) -> StampTargets:
+    """x_place: `place_offset` from the marker centre horizontally toward the body origin, on the paper;
+    x_ref: `approach_height` above x_place. `T_body_marker` (4, 4) [m]."""
+    cfg = config or TargetConfig()
+    T = np.asarray(T_body_marker, float)
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        raise OlfcError(f"T_body_marker must be a finite 4x4 transform, got shape {T.shape}")
+    p = T[:3, 3]
+    toward = -np.array([p[0], p[1], 0.0])
+    n = float(np.linalg.norm(toward))
+    if n < 1e-6:
+        raise OlfcError(f"desk marker at {p} is above the body origin: no direction toward the robot")
+    toward /= n
+    x_place = p + cfg.place_offset * toward - np.array([0.0, 0.0, cfg.marker_thickness])
+    x_ref = x_place + np.array([0.0, 0.0, cfg.approach_height])
+    return StampTargets(x_place, x_ref, p.copy(), toward)
+
+
+@dataclass(frozen=True)
+class StampIKResult:
+    """θ [rad] (5,), face-centre position residual [m], stamp-axis tilt from vertical [rad], iterations,
+    smallest distance to a joint limit [rad]."""
+
+    theta: np.ndarray
+    position_error: float
+    tilt: float
+    iterations: int
+    limit_margin: float
+
+
+class StampIK:
+    """5-constraint IK for the stamp (design kinematics): face centre position + stamp axis vertical.
+
+    `face_center_hand` [m] (3,) is the stamp face centre in the hand frame; the stamp axis is hand +x.
+    `tilt` (rx, ry) [rad] asks for the axis tilted about body x then y (used for rocking).
+    """
+
+    def __init__(
+        self,
+        face_center_hand: np.ndarray,
+        kinematics: ArmKinematics | None = None,
+        position_tol: float = 1e-4,
+        tilt_tol: float = np.deg2rad(0.1),
+        damping: float = 1e-3,
+        max_iterations: int = 300,
+    ) -> None:
+        self.kin = kinematics or ArmKinematics()
+        self.face = np.asarray(face_center_hand, float)
+        self.position_tol, self.tilt_tol = position_tol, tilt_tol
+        self.damping, self.max_iterations = damping, max_iterations
+
+    def __repr__(self) -> str:
+        return f"StampIK(face_center_hand_mm={np.round(self.face * 1e3, 1).tolist()})"
+
+    def face_pose(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(face centre [m] (3,), stamp axis unit vector (3,)) in the body frame at θ [rad]."""
+        T = self.kin.fk(theta)
+        return T[:3, :3] @ self.face + T[:3, 3], T[:3, 0].copy()
+
+    @staticmethod
+    def axis_for(tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """Desired stamp axis: +z tilted by rx about x, then ry about y [rad]."""
+        rx, ry = tilt
+        Rx = pin.utils.rotate("x", rx)
+        Ry = pin.utils.rotate("y", ry)
+        return Ry @ Rx @ np.array([0.0, 0.0, 1.0])
+
+    def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
+        kin = self.kin
+        pin.computeJointJacobians(kin.model, kin.data, theta)
+        pin.updateFramePlacements(kin.model, kin.data)
+        M = kin.data.oMf[kin.frame_id]
+        J = pin.getFrameJacobian(kin.model, kin.data, kin.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        r_face = M.rotation @ self.face
+        p = M.translation + r_face
+        a = M.rotation[:, 0]
+        Jv, Jw = J[:3], J[3:]
+        Jp = Jv - pin.skew(r_face) @ Jw  # d(p) = v + ω × r
+        Ja = -pin.skew(a) @ Jw  # d(a) = ω × a
+        # Axis constraint: the two components of a orthogonal to the desired axis.
+        B = _orthonormal_complement(axis)
+        e = np.concatenate([p - x_target, B.T @ a])
+        Jac = np.vstack([Jp, B.T @ Ja])
+        return e, Jac, p, a
+
+    def solve(
+        self, x_target: np.ndarray, theta0: np.ndarray, tilt: tuple[float, float] = (0.0, 0.0), check: bool = True
+    ) -> StampIKResult:
+        """θ with the face centre at `x_target` [m] (3,) and the axis along `axis_for(tilt)`, from `theta0` [rad].
+
+        Raises `UnreachableTargetError` (if `check`) when the residual stays above tolerance.
+        """
+        x_target = np.asarray(x_target, float)
+        if x_target.shape != (3,) or not np.isfinite(x_target).all():
+            raise OlfcError(f"x_target must be 3 finite coordinates [m], got {x_target!r}")
+        axis = self.axis_for(tilt)
+        lo, hi = self.kin.lower, self.kin.upper
+        best = None
+        for start in _starts(np.asarray(theta0, float), lo, hi):
+            q = start
+            it = 0
+            for it in range(1, self.max_iterations + 1):  # noqa: B007
+                e, Jac, _, _ = self._residual(q, x_target, axis)
+                dq = -Jac.T @ np.linalg.solve(Jac @ Jac.T + self.damping**2 * np.eye(5), e)
+                q_new = np.clip(q + dq, lo, hi)
+                step = float(np.linalg.norm(q_new - q))
+                q = q_new
+                if step < 1e-9:
+                    break
+            _, _, p, a = self._residual(q, x_target, axis)
+            res = StampIKResult(
+                q,
+                float(np.linalg.norm(p - x_target)),
+                float(np.arccos(np.clip(a @ axis, -1.0, 1.0))),
+                it,
+                float(np.min(np.minimum(q - lo, hi - q))),
+            )
+            if best is None or _score(res) < _score(best):
+                best = res
+            if res.position_error <= self.position_tol and res.tilt <= self.tilt_tol:
+                break
+        assert best is not None
+        if check and (best.position_error > self.position_tol or best.tilt > self.tilt_tol):
+            raise UnreachableTargetError(
+                f"stamp target {np.round(x_target * 1e3, 1).tolist()} mm is unreachable within the joint limits: "
+                f"residual {best.position_error * 1e3:.1f} mm, axis tilt {np.rad2deg(best.tilt):.1f} deg"
+            )
+        return best
+
+
+def _score(r: StampIKResult) -> float:
+    return r.position_error + 0.05 * r.tilt
+
+
+def _starts(theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """θ0 first, then fixed stamp-like postures [rad] (the face-down pose needs a bent elbow)."""
+    yield np.clip(theta0, lo, hi)
+    for deg in ([30, 0, -20, -100, 20], [40, -5, -30, -110, 40], [20, 10, -10, -90, 0]):
+        yield np.clip(np.deg2rad(deg), lo, hi)
+
+
+def _orthonormal_complement(axis: np.ndarray) -> np.ndarray:
+    """(3, 2) orthonormal basis of the plane orthogonal to the unit vector `axis`."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(axis, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    return np.column_stack([u, v])

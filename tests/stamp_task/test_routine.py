@@ -1,0 +1,186 @@
+"""Stamp task: targets from a marker pose, 5-constraint IK, unreachable targets, hold on missing frames, end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from olfc.errors import OlfcError
+from olfc.geometric import GeometricModel
+from olfc.sim import SimArmConfig, SimulatedArm
+from stamp_task.imprint import ImprintRecorder
+from stamp_task.routine import JointSensorSource, Measurement, RoutineConfig, StampRoutine
+from stamp_task.scene import SceneConfig, StampScene
+from stamp_task.targets import StampIK, StampTargets, UnreachableTargetError, stamp_targets
+
+
+def _marker(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def test_targets_from_marker_pose():
+    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    np.testing.assert_allclose(t.x_place, [0.26, 0.0, -0.3595], atol=1e-12)  # 50 mm toward the robot, on the paper
+    np.testing.assert_allclose(t.x_ref - t.x_place, [0.0, 0.0, 0.05], atol=1e-12)
+    # off-axis marker: "toward the robot" is the horizontal direction to the body origin
+    t2 = stamp_targets(_marker(0.30, -0.10, -0.3585))
+    d = t2.marker_position[:2] - t2.x_place[:2]
+    assert np.linalg.norm(d) == pytest.approx(0.05)
+    p = t2.marker_position[:2]
+    assert d[0] * p[1] - d[1] * p[0] == pytest.approx(0.0, abs=1e-12)  # d parallel to the marker direction
+    assert np.linalg.norm(t2.x_place[:2]) < np.linalg.norm(t2.marker_position[:2])
+
+
+def test_ik_meets_five_constraints_within_limits():
+    ik = StampIK(SceneConfig().stamp_face_center_hand)
+    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    for x in (t.x_place, t.x_ref):
+        r = ik.solve(x, np.zeros(5))
+        p, a = ik.face_pose(r.theta)
+        assert np.linalg.norm(p - x) < 1e-4  # 3 position constraints
+        assert np.rad2deg(np.arccos(np.clip(a[2], -1, 1))) < 0.1  # axis vertical (2 constraints), face down
+        assert np.all(r.theta >= ik.kin.lower) and np.all(r.theta <= ik.kin.upper)
+
+
+def test_unreachable_target_is_a_clear_error():
+    ik = StampIK(SceneConfig().stamp_face_center_hand)
+    with pytest.raises(UnreachableTargetError, match="unreachable") as info:
+        ik.solve(np.array([0.60, 0.0, -0.36]), np.zeros(5))
+    assert isinstance(info.value, OlfcError)
+    assert "600.0" in str(info.value)
+
+
+@pytest.fixture(scope="module")
+def scene_arm():
+    scene_cfg = SceneConfig(width=640, height=480)
+    arm = SimulatedArm(SimArmConfig(body_seed=0), seed=0, extend=StampScene(scene_cfg).extend)
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    return arm, geo, scene_cfg
+
+
+class _CountingArm:
+    """Forwards to the arm and counts commands."""
+
+    def __init__(self, arm):
+        self._arm, self.commands = arm, 0
+
+    def command(self, length_ref, duration=3.0, settle=True):
+        self.commands += 1
+        return self._arm.command(length_ref, duration, settle)
+
+    def __getattr__(self, name):
+        return getattr(self._arm, name)
+
+
+class _ScriptedSource:
+    """Joint-sensor source whose frames are 'not observed' where `hidden(i)` is True; logs commands per frame."""
+
+    def __init__(self, ik, counter, hidden):
+        self.inner, self.counter, self.hidden, self.log = JointSensorSource(ik), counter, hidden, []
+
+    def measure(self, state):
+        i = len(self.log)
+        self.log.append((self.hidden(i), self.counter.commands))
+        if self.hidden(i):
+            return Measurement(None, "not observed: hand board hidden", None, occluded=True)
+        return self.inner.measure(state)
+
+
+class _StepController:
+    """A stand-in feedback controller: geometric step toward θ_ref (records calls)."""
+
+    def __init__(self, geo):
+        self.geo, self.calls = geo, 0
+
+    def reset(self):
+        pass
+
+    def delta_length(self, state, theta_ref):
+        self.calls += 1
+        return 0.5 * (self.geo.lengths(theta_ref) - self.geo.lengths(state.theta))
+
+
+def _routine(arm, geo, scene_cfg, source, controller, cfg):
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    return StampRoutine(arm, geo, controller, source, ik, t, t.x_place, cfg)
+
+
+def test_hold_on_missing_observation_issues_no_command(scene_arm):
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _ScriptedSource(ik, counter, hidden=lambda i: True)
+    ctrl = _StepController(geo)
+    cfg = RoutineConfig(approach_steps=3, max_holds=4)
+    result = _routine(counter, geo, scene_cfg, source, ctrl, cfg).run(waypoints=False)
+    assert result.aborted and "no valid estimate" in result.abort_reason
+    assert ctrl.calls == 0  # no feedback command was computed
+    assert all(not s.commanded and s.reason.startswith("hold") for s in result.steps)
+    # the abort relaxes only by lengthening (no tension above the relief level was present): no motion command
+    assert counter.commands == 0
+
+
+def test_hold_then_continue_with_alternating_frames(scene_arm):
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _ScriptedSource(ik, counter, hidden=lambda i: i % 2 == 1)
+    ctrl = _StepController(geo)
+    cfg = RoutineConfig(approach_steps=4, descend_max_steps=2, rock_cycles=0)
+    routine = _routine(counter, geo, scene_cfg, source, ctrl, cfg)
+    result = routine.run()
+    assert not result.aborted
+    approach = [s for s in result.steps if s.phase == "approach"]
+    held = [s for s in approach if not s.commanded and s.reason.startswith("hold")]
+    assert held, "some approach steps must have been held"
+    # between a hidden frame and the next measurement no command was sent
+    for i in range(len(source.log) - 1):
+        hidden, n_cmd = source.log[i]
+        if hidden:
+            assert source.log[i + 1][1] == n_cmd
+    assert ctrl.calls == sum(s.commanded for s in result.steps if s.phase in ("approach", "descend"))
+
+
+def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
+    arm, _, _ = scene_arm
+    arm.reset()
+    rec = ImprintRecorder(arm.model, arm.data, np.eye(4))
+    rec.sample()
+    r = rec.result(np.array([0.26, 0.0, -0.3595]))
+    assert r.coverage == 0.0 and r.peak_force == 0.0 and r.center_error is None
+    assert r.touched.size == 69
+
+
+def test_short_end_to_end(tmp_path):
+    from stamp_task.cli import TaskConfig, run_task, task_main
+
+    cfg = TaskConfig(
+        width=640,
+        height=480,
+        episodes=1,
+        trials=2,
+        approach_steps=4,
+        descend_max_steps=4,
+        occlude_fraction=0.3,
+        saved_frames=2,
+    )
+    m = run_task(cfg, tmp_path / "run", progress=False)
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    for key in ("before", "after"):
+        curve = saved[key]["position_error_mm"]
+        assert 1 <= len(curve) <= cfg.approach_steps + 1
+        assert all(v is None or v >= 0 for v in curve)
+    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage"}
+    assert saved["frames"]["occluded"] > 0
+    assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
+    assert m["runtime_s"] > 0
+    assert isinstance(StampTargets, type)
+    # bad input: one-line error, exit 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
