@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= runs
 
-.PHONY: demo test setup lint clean
+.PHONY: demo experiments test setup lint clean
 
 setup: $(VENV)/.installed
 
@@ -17,7 +17,10 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: setup
-	$(BIN)/olfc-experiment hysteresis --out $(OUT)/hysteresis
+	$(BIN)/stamp-task --out $(OUT)/stamp_task
+
+experiments: setup
+	$(BIN)/olfc-experiment all --out $(OUT)/all
 
 test: setup
 	$(BIN)/ruff check .
