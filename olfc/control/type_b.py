@@ -10,7 +10,8 @@ Variant `fallback_on_stall` (beyond the paper): when the measured error did not 
 `stall_ratio` since the previous trial of the episode, take the basic-feedback step Δl_geo instead
 (the learned model is then known to be wrong here, and BFC keeps converging where it stalls).
 Variant `learned_trials = k`: the learned solve for the first k trials of an episode (where it gains
-most), the basic-feedback step afterwards.
+most), the basic-feedback step afterwards. Variant `trust_radius = r` [m]: the learned Δl may differ
+from the basic-feedback step Δl_geo by at most ‖·‖₂ = r (learning corrects BFC instead of replacing it).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ class TypeBController(FeedbackController):
         fallback_on_stall: bool = False,
         stall_ratio: float = 0.8,
         learned_trials: int | None = None,
+        trust_radius: float | None = None,
     ) -> None:
         if loss not in LOSSES:
             raise ConfigError(f"unknown loss {loss!r}; choose one of {LOSSES}")
@@ -57,6 +59,7 @@ class TypeBController(FeedbackController):
         self.fallback_on_stall, self.stall_ratio = fallback_on_stall, stall_ratio
         self._gammas = torch.linspace(0.0, gamma_max, n_batch, dtype=torch.float32)
         self.learned_trials = learned_trials
+        self.trust_radius = trust_radius
         self._last_error: float | None = None
         self._trial = 0
         self.fallbacks = 0
@@ -83,7 +86,13 @@ class TypeBController(FeedbackController):
         if (self.fallback_on_stall and stalled) or late:
             self.fallbacks += 1
             return dl_geo
-        return self.solve(theta, state.tension, theta_ref, dl_geo)[0]
+        dl = self.solve(theta, state.tension, theta_ref, dl_geo)[0]
+        if self.trust_radius is not None:  # stay within a ball around the basic-feedback step
+            dev = dl - dl_geo
+            n = float(np.linalg.norm(dev))
+            if n > self.trust_radius:
+                dl = dl_geo + dev * (self.trust_radius / n)
+        return dl
 
     def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
         """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path)."""
