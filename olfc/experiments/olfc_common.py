@@ -96,6 +96,7 @@ def make_learned(
             loss=loss,
             fallback_on_stall=variant == "B_fallback",
             learned_trials=1 if variant == "B_first" else None,
+            trust_radius=0.003 if variant == "B_trust" else None,
         )
     controller.name = variant
     return LearnedController(variant, controller, network, learner)
