@@ -181,3 +181,16 @@ def test_type_b_nan_output_is_a_clear_error(geo, pool):
         net.predict_batch(TransitionBatch(THETA[None], REF[None], np.zeros((1, 10)), np.zeros((1, 10))))
     with pytest.raises(OlfcError, match="NaN"):
         TypeBController(net, geo).solve(THETA, np.zeros(10), REF, np.zeros(10))
+
+
+def test_trust_radius_keeps_delta_near_the_bfc_step(geo, pool, rng):
+    """With trust_radius r, ‖Δl − Δl_geo‖₂ ≤ r for every answer of the controller."""
+    from olfc.body import BodyState
+
+    ctrl = TypeBController(_scaled_b(pool), geo, trust_radius=0.003)
+    for _ in range(5):
+        th = np.deg2rad(rng.uniform(0, 50, 5)) * [1, -1, 1, -2, 1]
+        state = BodyState(th, np.zeros(10), np.full(10, 30.0), np.zeros(10), 0.0, np.zeros(10, bool))
+        dl = ctrl.delta_length(state, REF)
+        dl_geo = geo.lengths(REF) - geo.lengths(th)
+        assert np.linalg.norm(dl - dl_geo) <= 0.003 + 1e-12
