@@ -71,3 +71,16 @@ def test_too_few_points_is_not_an_exception():
     """Fewer than 4 points give a reason, not an OpenCV exception."""
     T, _, _, reason = solve_planar_pose(np.zeros((3, 3)), np.zeros((3, 2)), CAM)
     assert T is None and "4" in reason
+
+
+def test_unambiguous_solution_is_vetoed_only_by_a_clear_contradiction():
+    """An unambiguous best pose is kept when it is 30° from the prior, and rejected when it is more than
+    veto_prior_deg (45°) from the prior while the other solution fits the prior (a temporal flip)."""
+    policy = FlipPolicy()
+    prior = make_transform(np.eye(3), [0, 0, 1])
+    best_30 = make_transform(_rot(np.deg2rad(30), 0.0), [0, 0, 1])
+    best_60 = make_transform(_rot(np.deg2rad(60), 0.0), [0, 0, 1])
+    other_fits = make_transform(_rot(np.deg2rad(5), 0.0), [0, 0, 1])
+    assert select_planar_solution([best_30, other_fits], [0.1, 0.9], prior, policy)[0] == 0
+    idx, _, reason = select_planar_solution([best_60, other_fits], [0.1, 0.9], prior, policy)
+    assert idx is None and "prior" in reason
