@@ -23,7 +23,7 @@ __all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_len
 
 
 #: Weight of a slack muscle's length in the muscle-length fit (its motor length only bounds its path).
-_SLACK_WEIGHT = 0.05
+_SLACK_WEIGHT = 0.3
 
 
 def theta_from_lengths(
