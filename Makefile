@@ -20,7 +20,8 @@ demo: setup
 	$(BIN)/stamp-task --out $(OUT)/stamp_task
 
 experiments: setup
-	$(BIN)/olfc-experiment all --out $(OUT)/all
+	$(BIN)/stamp-task --out $(OUT)/stamp_task
+	$(BIN)/olfc-experiment all --out $(OUT)/all --stamp-metrics $(OUT)/stamp_task/metrics.json
 
 test: setup
 	$(BIN)/ruff check .

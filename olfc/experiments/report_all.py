@@ -25,6 +25,10 @@ class AllConfig:
     body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
     target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
+    stamp_metrics: str = field(
+        default="runs/stamp_task/metrics.json",
+        metadata={"help": "metrics.json of a `stamp-task` run for finding 8 (read if it exists)"},
+    )
 
 
 def _yn(ok: bool, partly: bool = False) -> str:
@@ -58,6 +62,12 @@ def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
         if progress:
             print(f"== {name}", flush=True)
         results[name] = fn(cfg, out_dir / name, progress)
+    stamp_path = Path(config.stamp_metrics)
+    if stamp_path.is_file():
+        import json
+
+        results["stamp"] = json.loads(stamp_path.read_text())
+        results["stamp"]["_path"] = str(stamp_path)
     report = _report(results)
     (out_dir / "report.md").write_text(report)
     metrics = {
@@ -165,7 +175,7 @@ def _report(r: dict) -> str:
             "yes if every target's N1 is lower",
         )
     )
-    rows.append(("8. stamp task", "not built yet (issue 6)", "no", "—"))
+    rows.append(_stamp_row(r.get("stamp")))
     lines = [
         "# OLFC reproduction report",
         "",
@@ -200,3 +210,25 @@ def _report(r: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _stamp_row(m: dict | None) -> tuple[str, str, str, str]:
+    """Finding 8 from a `stamp-task` metrics.json (the stamp task lives in `stamp_task`, outside `olfc`)."""
+    name = "8. stamp task: error per step converges better after learning; placement not exact"
+    rule = "yes if after ≤ before at every step and the run completed; partly if it completed"
+    if m is None:
+        return name, "no stamp-task metrics found (run `stamp-task --out runs/stamp_task` first)", "no", rule
+    before, after = m.get("before") or {}, m.get("after") or {}
+    b = [v for v in before.get("position_error_mm", []) if v is not None]
+    a = [v for v in after.get("position_error_mm", []) if v is not None]
+    imp = m.get("imprint", {})
+    ce = imp.get("center_error_mm")
+    text = (
+        f"before {_fmt(b, 16)} mm; after {_fmt(a, 16)} mm; imprint centre "
+        f"{'n/a' if ce is None else f'{ce:.1f}'} mm, peak {imp.get('peak_force_N', 0):.0f} N "
+        f"(`{m.get('_path', '')}`)"
+    )
+    completed = bool(a) and not m.get("aborted", True)
+    n = min(len(a), len(b))
+    below = completed and n > 0 and all(a[i] <= b[i] for i in range(n))
+    return name, text, _yn(below, completed), rule

@@ -103,3 +103,19 @@ def test_report_table_has_a_verdict_per_finding(runs):
     rows = [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
     assert [r[2] for r in rows] == list("12345678")
     assert all(any(f"| {v} |" in r for v in ("yes", "partly", "no")) for r in rows)
+
+
+def test_stamp_row_verdicts():
+    """Finding 8: 'yes' only when the after curve is below the before curve everywhere and the run completed."""
+    run = {
+        "aborted": False,
+        "imprint": {"center_error_mm": 3.0, "peak_force_N": 20.0},
+        "before": {"position_error_mm": [80.0, 40.0, 10.0]},
+        "after": {"position_error_mm": [80.0, 30.0, 5.0]},
+    }
+    assert report_all._stamp_row(run)[2] == "yes"
+    run["after"]["position_error_mm"] = [80.0, 50.0, 5.0]
+    assert report_all._stamp_row(run)[2] == "partly"
+    run["aborted"] = True
+    assert report_all._stamp_row(run)[2] == "no"
+    assert report_all._stamp_row(None)[2] == "no"
