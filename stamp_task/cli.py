@@ -45,6 +45,28 @@ def command_posture(arm, geo, theta: np.ndarray, slack_m: float = 0.008):
         return arm.command(geo.motor_lengths(theta) + slack_m)
 
 
+def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None):
+    """The calibration of `calibration_file`, or a fresh one calibrated into `out_dir/calibration/`; the render
+    size of `config` (width, height [px]) must match it. Returns (calibration, its file)."""
+    from calibration.files import load_calibration
+
+    if calibration_file is None:
+        from calibration.cli import CalibrateConfig, run_calibration
+
+        run_calibration(
+            CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
+            out_dir / "calibration",
+        )
+        calibration_file = out_dir / "calibration" / "calibration.json"
+    cal = load_calibration(calibration_file)
+    if (cal.camera.width, cal.camera.height) != (config.width, config.height):
+        raise OlfcError(
+            f"calibration is for {cal.camera.width}x{cal.camera.height} px, "
+            f"the render is {config.width}x{config.height} px"
+        )
+    return cal, calibration_file
+
+
 @dataclass(frozen=True)
 class EstimateConfig:
     """Options of `stamp-estimate`: seeds, number of random postures, render size [px], frames to save."""
@@ -69,7 +91,6 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from calibration.files import load_calibration
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
@@ -77,20 +98,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
     from stamp_task.vision import MarkerTracker, SceneCamera
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    if calibration_file is None:
-        from calibration.cli import CalibrateConfig, run_calibration
-
-        run_calibration(
-            CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
-            out_dir / "calibration",
-        )
-        calibration_file = out_dir / "calibration" / "calibration.json"
-    cal = load_calibration(calibration_file)
-    if (cal.camera.width, cal.camera.height) != (config.width, config.height):
-        raise OlfcError(
-            f"calibration is for {cal.camera.width}x{cal.camera.height} px, "
-            f"the render is {config.width}x{config.height} px"
-        )
+    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file)
     scene = StampScene(SceneConfig(width=config.width, height=config.height))
     arm = SimulatedArm(
         SimArmConfig(body_seed=config.body_seed, joint_sensors=False), seed=config.seed, extend=scene.extend
@@ -276,7 +284,6 @@ def run_task(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from calibration.files import load_calibration
     from calibration.transforms import invert
     from olfc.experiments.olfc_common import make_learned
     from olfc.geometric import GeometricModel
@@ -291,20 +298,7 @@ def run_task(
 
     t_start = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    if calibration_file is None:
-        from calibration.cli import CalibrateConfig, run_calibration
-
-        run_calibration(
-            CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
-            out_dir / "calibration",
-        )
-        calibration_file = out_dir / "calibration" / "calibration.json"
-    cal = load_calibration(calibration_file)
-    if (cal.camera.width, cal.camera.height) != (config.width, config.height):
-        raise OlfcError(
-            f"calibration is for {cal.camera.width}x{cal.camera.height} px, "
-            f"the render is {config.width}x{config.height} px"
-        )
+    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file)
     base = SceneConfig()
     dx = config.marker_offset_mm * 1e-3
     scene_cfg = SceneConfig(
