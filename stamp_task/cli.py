@@ -290,7 +290,7 @@ def run_task(
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
     from stamp_task.learning_phase import LearningConfig, run_learning_phase
-    from stamp_task.routine import JointSensorSource, RoutineConfig, StampRoutine, VisionSource
+    from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, RoutineConfig, StampRoutine, VisionSource
     from stamp_task.scene import CAMERA_NAME, DESK_MARKER_SITE, SceneConfig, StampScene
     from stamp_task.targets import StampIK, TargetConfig, stamp_targets
     from stamp_task.truth import true_site_pose, true_T_world_body
@@ -464,6 +464,7 @@ def run_task(
             rng,
             LearningConfig(config.episodes, config.trials),
             on_progress,
+            start_posture=np.deg2rad(WAYPOINTS_DEG[-1]),
         )
         learning = dataclasses.asdict(lsum)
         _, res_a, imp_a, wall_a = run_once("after")

@@ -24,13 +24,16 @@ __all__ = ["LearningConfig", "LearningSummary", "run_learning_phase"]
 
 @dataclass(frozen=True)
 class LearningConfig:
-    """Episodes, trials per episode, target box half-widths (x, y, z) [m], start distance range [m]."""
+    """Episodes, trials per episode, target box half-widths (x, y, z) [m], start distance range [m]; a fraction
+    `waypoint_fraction` of the episodes starts instead at the routine's last waypoint posture (`start_posture`)
+    and aims at x_ref itself, so the first, large approach step of the task is among the learned transitions."""
 
     n_episodes: int = 10
     n_trials: int = 5
     target_box: tuple[float, float, float] = (0.03, 0.03, 0.02)
     start_distance: tuple[float, float] = (0.04, 0.06)
     relief_tension: float = 300.0
+    waypoint_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         if self.n_episodes < 0 or self.n_trials < 1:
@@ -63,6 +66,7 @@ def run_learning_phase(
     rng: np.random.Generator,
     config: LearningConfig | None = None,
     progress: Callable | None = None,
+    start_posture: np.ndarray | None = None,
 ) -> LearningSummary:
     """Run the phase on `arm` (above the desk) with `learner` observing every executed feedback command."""
     cfg = config or LearningConfig()
@@ -88,11 +92,15 @@ def run_learning_phase(
         d[2] = abs(d[2])  # starts above or level with x_ref (never toward the desk)
         x_start = x_ref + rng.uniform(*cfg.start_distance) * d
         x_goal = x_ref + rng.uniform(-box, box)
+        from_waypoint = start_posture is not None and rng.uniform() < cfg.waypoint_fraction
+        if from_waypoint:
+            x_goal = np.asarray(x_ref, float)
         r_start = ik.solve(x_start, theta_hint, check=False)
         r_goal = ik.solve(x_goal, theta_hint, check=False)
-        if r_start.position_error > 0.002 or r_goal.position_error > 0.002:
+        if (not from_waypoint and r_start.position_error > 0.002) or r_goal.position_error > 0.002:
             continue
-        out = guard.execute(arm, state, geo.motor_lengths(r_start.theta) - state.length_ref)
+        theta_start = np.asarray(start_posture, float) if from_waypoint else r_start.theta
+        out = guard.execute(arm, state, geo.motor_lengths(theta_start) - state.length_ref)
         stops += int(out.stopped)
         state = relieve(out.state)
         controller.reset()
