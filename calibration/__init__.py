@@ -1,1 +1,3 @@
-"""The calibration tool (camera intrinsics, extrinsics, marker-to-hand): not built yet."""
+"""The calibration tool: camera intrinsics (ChArUco), camera pose in the body frame, marker-to-hand transform,
+and the validated calibration file read by the stamp task and the estimation mode. Procedures work on images and
+poses handed to them; only `calibration.cli` builds the simulated scene."""
