@@ -24,6 +24,7 @@ from olfc.control.base import FeedbackController
 from olfc.control.losses import ALPHA_PAPER_PER_MM, LOSSES, loss_value
 from olfc.errors import ConfigError
 from olfc.geometric import GeometricModel
+from olfc.networks.mlp import PrefixedMLP
 from olfc.networks.transition import TypeBNetwork
 
 __all__ = ["TypeBController"]
@@ -77,7 +78,8 @@ class TypeBController(FeedbackController):
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         theta = self.current_theta(state)
         theta_ref = np.asarray(theta_ref, float)
-        dl_geo = self.geo.lengths(theta_ref) - self.geo.lengths(theta)
+        both = self.geo.lengths(np.stack([theta_ref, theta]))
+        dl_geo = both[0] - both[1]
         error = float(np.linalg.norm(theta_ref - theta))
         stalled = self._last_error is not None and error > self.stall_ratio * self._last_error
         self._last_error = error
@@ -95,33 +97,34 @@ class TypeBController(FeedbackController):
         return dl
 
     def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
-        """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path)."""
+        """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path).
+
+        Each round needs one backward pass at the current Δl and one batched forward pass over the N_batch
+        candidates; the chosen candidate's activations are reused for the next round's gradient.
+        """
         net = self.network
-        mlp = net.mlp.numpy_params()
         prefix = np.concatenate([theta, net.context_features(np.asarray(tension, float))])
-        n_pre = prefix.shape[0]
+        f = PrefixedMLP(net.numpy_params(), prefix)
         gammas = self._gammas.double().numpy()
         dl = np.asarray(dl_init, float)[None]
-        best = float("nan")
+        y, acts = f.forward(dl)
+        pred = theta + y if net.residual else y
+        best = float(self._loss_np(pred, theta_ref, dl)[0])
         for _ in range(self.n_update):
-            x = np.concatenate([prefix[None], dl], axis=1)
-            y, acts = mlp.forward(x)
-            pred = theta + y if net.residual else y
-            diff = pred - theta_ref
-            l0 = float(np.linalg.norm(diff))
-            grad_y = diff / max(l0, 1e-12)
-            g = mlp.input_gradient(acts, grad_y)[0, n_pre:] + self._penalty_gradient(dl[0])
+            diff = pred[0] - theta_ref
+            grad_y = (diff / max(float(np.linalg.norm(diff)), 1e-12))[None]
+            g = f.input_gradient(acts, grad_y)[0] + self._penalty_gradient(dl[0])
             if self.step == "normalized":
                 direction = g / (np.linalg.norm(g) + 1e-12)
             else:  # paper: Δl[mm] ← Δl[mm] − γ[mm]·∂L/∂Δl[mm]  ⇔  Δl[m] ← Δl[m] − γ[m]·g[m]/1000
                 direction = g * 1e-3
             cands = dl - gammas[:, None] * direction
-            xc = np.concatenate([np.broadcast_to(prefix, (len(cands), n_pre)), cands], axis=1)
-            yc, _ = mlp.forward(xc)
+            yc, actsc = f.forward(cands)
             predc = theta + yc if net.residual else yc
             losses = self._loss_np(predc, theta_ref, cands)
             k = int(np.argmin(losses))
             dl, best = cands[k : k + 1], float(losses[k])
+            pred, acts = predc[k : k + 1], [a[k : k + 1] for a in actsc]
         out = dl[0]
         if not np.all(np.isfinite(out)):
             from olfc.errors import OlfcError

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["NumpyMLP", "ScaledMLP", "fit"]
+__all__ = ["NumpyMLP", "PrefixedMLP", "ScaledMLP", "fit"]
 
 
 class ScaledMLP(nn.Module):
@@ -145,3 +145,37 @@ class NumpyMLP:
         for W, h in zip(reversed(self.weights[:-1]), reversed(acts), strict=True):
             g = (g * h * (1.0 - h)) @ W
         return g / self.in_std
+
+
+class PrefixedMLP:
+    """A `NumpyMLP` with the first inputs fixed (e.g. θ_cur and context): only the last ones (Δl) vary.
+
+    The fixed part of the first layer is folded into its bias once, so each evaluation multiplies only
+    the varying inputs. `forward(z)` and `input_gradient` work on the varying inputs z (K, n_var).
+    """
+
+    def __init__(self, mlp: NumpyMLP, prefix: np.ndarray) -> None:
+        n = len(prefix)
+        W1, b1 = mlp.weights[0], mlp.biases[0]
+        scaled_prefix = (np.asarray(prefix, float) - mlp.in_mean[:n]) / mlp.in_std[:n]
+        self.W = W1[:, n:] / mlp.in_std[n:]  # acts on raw varying inputs
+        self.c = b1 + W1[:, :n] @ scaled_prefix - self.W @ mlp.in_mean[n:]
+        self.mlp = mlp
+
+    def forward(self, z: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """y (K, n_out) in physical units and the hidden activations, for varying inputs z (K, n_var)."""
+        m = self.mlp
+        h = 1.0 / (1.0 + np.exp(-(z @ self.W.T + self.c)))
+        acts = [h]
+        for W, b in zip(m.weights[1:-1], m.biases[1:-1], strict=True):
+            h = 1.0 / (1.0 + np.exp(-(h @ W.T + b)))
+            acts.append(h)
+        return (h @ m.weights[-1].T + m.biases[-1]) * m.out_std + m.out_mean, acts
+
+    def input_gradient(self, acts: list[np.ndarray], grad_y: np.ndarray) -> np.ndarray:
+        """∂(Σ grad_y · y)/∂z (K, n_var)."""
+        m = self.mlp
+        g = (grad_y * m.out_std) @ m.weights[-1]
+        for W, h in zip(reversed(m.weights[1:-1]), reversed(acts[1:]), strict=True):
+            g = (g * h * (1.0 - h)) @ W
+        return (g * acts[0] * (1.0 - acts[0])) @ self.W

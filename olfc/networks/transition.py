@@ -64,6 +64,13 @@ class TransitionNetwork(ABC):
         self.mlp = mlp
         self.lr = lr
         self.optimizer = torch.optim.Adam(self.mlp.parameters(), lr=lr)
+        self._numpy = None  # cached NumPy copy of the weights, dropped by every training step
+
+    def numpy_params(self):
+        """A cached float64 NumPy copy of the weights (`ScaledMLP.numpy_params`); `train_steps` refreshes it."""
+        if self._numpy is None:
+            self._numpy = self.mlp.numpy_params()
+        return self._numpy
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(kind={self.kind!r}, {self.mlp!r})"
@@ -90,6 +97,7 @@ class TransitionNetwork(ABC):
         xt = torch.as_tensor(x, dtype=torch.float32)
         yt = self.mlp.scale_target(torch.as_tensor(y, dtype=torch.float32))
         loss_value = float("nan")
+        self._numpy = None
         for _ in range(epochs):
             loss = torch.mean((self.mlp.forward_scaled(xt) - yt) ** 2)
             self.optimizer.zero_grad()
