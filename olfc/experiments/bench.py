@@ -15,7 +15,7 @@ import numpy as np
 
 from olfc.body import BodyState
 from olfc.experiments.olfc_common import ExperimentBase, bfc_controller, make_learned
-from olfc.experiments.report import write_metrics
+from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.geometric import GeometricModel
 from olfc.protocol import draw_starts
 
@@ -65,5 +65,13 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
         "seed": config.seed,
         "config": dataclasses.asdict(config),
     }
+    keys = [k for k in metrics if k.endswith("_ms")]
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.barh(keys, [metrics[k] for k in keys], color="C0")
+    ax.axvline(2.0, color="k", ls=":", label="Type B goal 2 ms")
+    ax.set_xlabel(f"median time per call [ms] ({n} calls)")
+    ax.legend()
+    ax.grid(alpha=0.3, axis="x")
+    save_figure(fig, Path(out_dir), "bench.png")
     write_metrics(Path(out_dir), metrics)
     return metrics

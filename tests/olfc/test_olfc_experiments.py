@@ -84,6 +84,7 @@ def test_bench_reports_positive_timings(runs):
     assert b["calls"] >= 100
     for key in ("type_b_solve_ms", "online_update_ms", "bfc_step_ms", "type_a_step_ms"):
         assert b[key] > 0
+    assert (runs[0] / "bench" / "bench.png").stat().st_size > 1000
 
 
 def test_report_table_has_a_verdict_per_finding(runs):
