@@ -14,7 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from olfc.errors import OlfcError
-from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, report_all, situations, structures
+from olfc.experiments import bench, bfc, hysteresis, jmm, losses, quantitative, report_all, situations, structures
 from olfc.experiments.report import to_jsonable
 
 __all__ = ["EXPERIMENTS", "main"]
@@ -26,6 +26,7 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
         hysteresis.run,
         "paper Fig. 3: E-p 0→-90→0 and S-r 0→60→0 sweeps, loop width and reproducibility",
     ),
+    "jmm": (jmm.JMMTrainConfig, jmm.run, "train the JMM h(θ, f) on geometric then self-body data; save the checkpoint"),
     "bfc": (
         bfc.BFCConfig,
         bfc.run,
