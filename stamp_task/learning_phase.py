@@ -77,14 +77,6 @@ def run_learning_phase(
     finals: list[float] = []
     state = arm.state()
 
-    def relieve(st):
-        for _ in range(20):
-            over = st.tension > cfg.relief_tension
-            if not over.any():
-                return st
-            st = guard.execute(arm, st, 0.003 * over.astype(float), duration=1.0).state
-        return st
-
     box = np.asarray(cfg.target_box, float)
     for ep in range(cfg.n_episodes):
         d = rng.normal(size=3)
@@ -102,7 +94,7 @@ def run_learning_phase(
         theta_start = np.asarray(start_posture, float) if from_waypoint else r_start.theta
         out = guard.execute(arm, state, geo.motor_lengths(theta_start) - state.length_ref)
         stops += int(out.stopped)
-        state = relieve(out.state)
+        state = guard.relieve(arm, out.state, cfg.relief_tension)
         controller.reset()
         m = source.measure(state)
         for _ in range(cfg.n_trials):
@@ -116,7 +108,7 @@ def run_learning_phase(
             )
             commands += 1
             stops += int(out.stopped)
-            state = relieve(out.state)
+            state = guard.relieve(arm, out.state, cfg.relief_tension)
             m = source.measure(state)
             if not out.stopped and m.theta is not None:
                 # the executed change includes the co-contraction relief

@@ -312,14 +312,7 @@ class StampRoutine:
         return self.T_body_world[:3, :3] @ self.arm.data.site_xpos[self.face_site] + self.T_body_world[:3, 3]
 
     def _relieve(self, state: BodyState) -> BodyState:
-        c = self.config
-        for _ in range(20):
-            over = state.tension > c.relief_tension
-            if not over.any():
-                break
-            out = self.guard.execute(self.arm, state, c.relief_step * over.astype(float), duration=1.0)
-            state = out.state
-        return state
+        return self.guard.relieve(self.arm, state, self.config.relief_tension, self.config.relief_step)
 
     def _execute(self, state: BodyState, delta: np.ndarray, result: RoutineResult, relieve: bool = True):
         out: GuardedOutcome = self.guard.execute(self.arm, state, delta, self.config.command_duration)

@@ -105,5 +105,24 @@ class SafetyGuard:
         return GuardedOutcome(new, target - state.length_ref, clipped, False, "", None, _slack_names(body, new))
 
 
+    def relieve(
+        self,
+        body: MusculoskeletalBody,
+        state: BodyState,
+        threshold_N: float,
+        step_m: float = 0.003,
+        max_rounds: int = 20,
+        duration: float = 1.0,
+    ) -> BodyState:
+        """Co-contraction relief: lengthen every muscle above `threshold_N` [N] by `step_m` [m] per round
+        (guarded commands of `duration` [s]) until none is above it or `max_rounds` is reached."""
+        for _ in range(max_rounds):
+            over = state.tension > threshold_N
+            if not over.any():
+                break
+            state = self.execute(body, state, step_m * over.astype(float), duration=duration).state
+        return state
+
+
 def _slack_names(body: MusculoskeletalBody, state: BodyState) -> tuple[str, ...]:
     return tuple(n for n, s in zip(body.muscle_names, state.slack, strict=True) if s)

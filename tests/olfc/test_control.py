@@ -124,3 +124,13 @@ def test_soft_tension_limit_blocks_winding_of_tight_muscles():
     np.testing.assert_array_equal(out[~tight], delta[~tight])
     np.testing.assert_array_equal(out[tight], np.maximum(delta[tight], 0.0))
     assert SafetyGuard(0.1).soften(delta, tension)[1] is False
+
+
+def test_relieve_lengthens_tight_muscles_until_below_threshold(arm):
+    """Relief after a co-contraction command leaves no muscle above the threshold and only lengthens."""
+    arm.reset()
+    state = SafetyGuard(0.1).execute(arm, arm.state(), np.full(10, -0.006)).state
+    assert state.tension.max() > 150.0
+    relieved = SafetyGuard(0.1).relieve(arm, state, threshold_N=150.0)
+    assert relieved.tension.max() <= 150.0
+    assert np.all(relieved.length_ref >= state.length_ref - 1e-12)
