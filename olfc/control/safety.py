@@ -104,7 +104,6 @@ class SafetyGuard:
             return GuardedOutcome(after, np.zeros(10), clipped, True, str(exc), exc.muscle, _slack_names(body, after))
         return GuardedOutcome(new, target - state.length_ref, clipped, False, "", None, _slack_names(body, new))
 
-
     def relieve(
         self,
         body: MusculoskeletalBody,

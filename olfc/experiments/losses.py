@@ -48,18 +48,7 @@ def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
             progress=progress,
             pretrain=config.pretrain(),
         )
-        during = run_graph(
-            arm,
-            lc.controller,
-            theta_ref,
-            learn_starts,
-            geo.motor_lengths,
-            learn_proto,
-            lc.learner,
-            progress=progress,
-            desc=f"{loss} learning",
-        )
-        lc.learner.frozen = True
+        during = lc.learn(arm, theta_ref, learn_starts, geo.motor_lengths, learn_proto, progress, f"{loss} learning")
         after = run_graph(
             arm,
             lc.controller,

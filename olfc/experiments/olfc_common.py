@@ -63,6 +63,16 @@ class LearnedController:
     network: TransitionNetwork
     learner: OnlineLearner
 
+    def learn(self, body, theta_ref, starts, feedforward, proto: ProtocolConfig, progress=False, desc="learning"):
+        """Graph_raw with online learning on (one episode per start), then freeze the learner; returns the graph."""
+        from olfc.protocol import run_graph
+
+        graph = run_graph(
+            body, self.controller, theta_ref, starts, feedforward, proto, self.learner, progress=progress, desc=desc
+        )
+        self.learner.frozen = True
+        return graph
+
 
 def make_learned(
     variant: str,

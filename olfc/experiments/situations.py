@@ -43,18 +43,7 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
         arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="before"
     ).summary()
     arm, geo = make_arm(config.body_seed, config.seed)
-    run_graph(
-        arm,
-        lc.controller,
-        theta_ref,
-        learn_starts,
-        geo.motor_lengths,
-        learn_proto,
-        lc.learner,
-        progress=progress,
-        desc="learning",
-    )
-    lc.learner.frozen = True
+    lc.learn(arm, theta_ref, learn_starts, geo.motor_lengths, learn_proto, progress)
     situations = {
         "learned": {},
         "payload": {"payload_kg": config.payload_kg},

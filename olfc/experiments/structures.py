@@ -92,19 +92,16 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
                     desc=f"{variant} before",
                 )
                 res["before"] = before.summary()
-            during = run_graph(
+            during = lc.learn(
                 arm,
-                lc.controller,
                 theta_ref,
                 learn_starts,
                 ff,
                 learn_proto,
-                lc.learner,
-                progress=progress,
-                desc=f"{variant} learning{' (noise)' if noise else ''}",
+                progress,
+                f"{variant} learning{' (noise)' if noise else ''}",
             )
             learn_s = time.perf_counter() - t_learn
-            lc.learner.frozen = True
             after = run_graph(
                 arm, lc.controller, theta_ref, eval_starts, ff, eval_proto, progress=progress, desc=f"{variant} after"
             )
