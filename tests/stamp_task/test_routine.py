@@ -13,7 +13,7 @@ from olfc.sim import SimArmConfig, SimulatedArm
 from stamp_task.imprint import ImprintRecorder
 from stamp_task.routine import JointSensorSource, Measurement, RoutineConfig, StampRoutine
 from stamp_task.scene import SceneConfig, StampScene
-from stamp_task.targets import StampIK, StampTargets, UnreachableTargetError, stamp_targets
+from stamp_task.targets import StampIK, UnreachableTargetError, stamp_targets
 
 
 def _marker(x: float, y: float, z: float) -> np.ndarray:
@@ -181,6 +181,5 @@ def test_short_end_to_end(tmp_path):
     assert saved["frames"]["occluded"] > 0
     assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
     assert m["runtime_s"] > 0
-    assert isinstance(StampTargets, type)
     # bad input: one-line error, exit 2
     assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
