@@ -243,9 +243,11 @@ class TaskConfig:
     occlude_fraction: float = 0.0
     joint_sensors: bool = False
     approach_steps: int = 15
-    descend_max_steps: int = 16
+    descend_max_steps: int = 24
     saved_frames: int = 6
     variant: str = "B"
+    slack_takeup: bool = False
+    practice_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
@@ -308,7 +310,7 @@ def run_task(
         paper_center=(base.paper_center[0] + dx, base.paper_center[1]),
     )
     arm = SimulatedArm(
-        SimArmConfig(body_seed=config.body_seed, joint_sensors=config.joint_sensors),
+        SimArmConfig(body_seed=config.body_seed, joint_sensors=config.joint_sensors, slack_takeup=config.slack_takeup),
         seed=config.seed,
         extend=StampScene(scene_cfg).extend,
     )
@@ -462,7 +464,7 @@ def run_task(
             targets.x_ref,
             routine_b.theta_ref,
             rng,
-            LearningConfig(config.episodes, config.trials),
+            LearningConfig(config.episodes, config.trials, waypoint_fraction=config.practice_fraction),
             on_progress,
             start_posture=np.deg2rad(WAYPOINTS_DEG[-1]),
         )
@@ -580,6 +582,11 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     p.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
     p.add_argument(
+        "--slack-takeup",
+        action="store_true",
+        help="the simulated muscle drivers wind slack wires to 5 N (default off: the paper's pure length control)",
+    )
+    p.add_argument(
         "--variant",
         default="B",
         help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
@@ -599,6 +606,7 @@ def task_main(argv: list[str] | None = None) -> int:
             joint_sensors=args.joint_sensors,
             approach_steps=args.approach_steps,
             variant=args.variant,
+            slack_takeup=args.slack_takeup,
         )
         m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
     except (OlfcError, ValueError, OSError) as exc:

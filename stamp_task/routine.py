@@ -69,13 +69,23 @@ class RoutineConfig:
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     outer_gain: gain of the Cartesian target correction; outer_max: its largest total shift;
     outer_joint_gate: correct only when ‖θ_ref − θ_cur‖ is below this [rad]; max_holds: consecutive
-    frames without a valid estimate before the routine aborts; command_duration.
+    frames without a valid estimate before the routine aborts; recover_rejected / recover_hidden: consecutive
+    frames at one pose whose board was seen but rejected / not seen, after which the arm moves back to the
+    lengths of the last pose with a valid estimate (the same view would fail again); command_duration.
     """
 
     approach_steps: int = 15
     approach_tol: float = 0.003
     descend_step: float = 0.01
-    descend_max_steps: int = 16
+    descend_max_steps: int = 24
+    hover_height: float = 0.006
+    hover_tol: float = 0.0015
+    hover_max_steps: int = 8
+    touch_step: float = 0.003
+    touch_mode: str = "feedback"
+    hover_ungated: bool = True
+    descent_mode: str = "feedback"
+    cartesian_gain: float = 0.7
     level_tol: float = 0.004
     level_max_steps: int = 2
     contact_margin: float = 0.003
@@ -91,6 +101,8 @@ class RoutineConfig:
     outer_max: float = 0.03
     outer_joint_gate: float = np.deg2rad(3.0)
     max_holds: int = 10
+    recover_rejected: int = 2
+    recover_hidden: int = 5
     command_duration: float = 3.0
 
     def __post_init__(self) -> None:
@@ -229,6 +241,7 @@ class RoutineResult:
     aborted: bool = False
     abort_reason: str = ""
     holds: int = 0
+    recoveries: int = 0
     guard_stops: list[str] = field(default_factory=list)
     outer_correction: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tilt_correction: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -284,10 +297,15 @@ class StampRoutine:
         a = self.T_body_world[:3, :3] @ R_world_hand[:, 0]
         return float(np.arccos(np.clip(a[2], -1.0, 1.0)))
 
-    def _outer(self, m: Measurement, x_target: np.ndarray, theta_ref: np.ndarray, horizontal: bool) -> None:
-        """Update the IK target shift [m] and tilt command [rad] from the vision-measured face pose."""
+    def _outer(
+        self, m: Measurement, x_target: np.ndarray, theta_ref: np.ndarray, horizontal: bool, gated: bool = True
+    ) -> None:
+        """Update the IK target shift [m] and tilt command [rad] from the vision-measured face pose (with `gated`,
+        only once the joint loop is within `outer_joint_gate` of θ_ref)."""
         c = self.config
-        if m.x_face is None or m.theta is None or np.linalg.norm(theta_ref - m.theta) >= c.outer_joint_gate:
+        if m.x_face is None or m.theta is None:
+            return
+        if gated and np.linalg.norm(theta_ref - m.theta) >= c.outer_joint_gate:
             return
         e = x_target - m.x_face
         if horizontal:
@@ -348,6 +366,26 @@ class StampRoutine:
             self.progress(phase, k)
         return rec
 
+    def _hold(self, state: BodyState, m: Measurement, result: RoutineResult) -> tuple[BodyState, Measurement]:
+        """A frame without a valid estimate: no feedback command; re-measure. A view that keeps failing at one
+        pose (board seen but rejected `recover_rejected` times, or not seen `recover_hidden` times in a row) is a
+        property of the pose, not a passing occlusion: the arm moves back to the lengths of the last pose with a
+        valid estimate (or, with none, lengthens every muscle by `relief_step`) before re-measuring."""
+        c = self.config
+        result.holds += 1
+        seen = m.x_face is not None
+        self._stuck = (self._stuck[0] + int(seen), self._stuck[1] + int(not seen))
+        if self._stuck[0] >= c.recover_rejected or self._stuck[1] >= c.recover_hidden:
+            self._stuck = (0, 0)
+            back = self._valid_lengths
+            if back is None or np.allclose(back, state.length_ref, atol=1e-6):
+                delta = np.full(len(state.length_ref), c.relief_step)
+            else:
+                delta = back - state.length_ref
+            out, state = self._execute(state, delta, result)
+            result.recoveries += 1
+        return state, self.source.measure(state)
+
     def _abort(self, result: RoutineResult, state: BodyState, reason: str) -> RoutineResult:
         """Relax the arm (lengthen every muscle until no tension is high) and record why."""
         result.aborted, result.abort_reason = True, reason
@@ -376,6 +414,8 @@ class StampRoutine:
         c = self.config
         result = RoutineResult(theta_ref=self.theta_ref)
         self.shift, self.tilt = np.zeros(3), np.zeros(2)
+        self._valid_lengths: np.ndarray | None = None
+        self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
         state = state or self.arm.state()
         if waypoints:
             state = self.reach_waypoints(state, result)
@@ -387,16 +427,16 @@ class StampRoutine:
         for k in range(c.approach_steps + 1):
             if m.theta is None:
                 holds += 1
-                result.holds += 1
                 rec = self._record(result, "approach", k, False, f"hold: {m.reason}", m, x_ref, state)
                 result.approach_fk.append(None)
                 result.approach_true.append(rec.error_true)
                 result.approach_vision.append(rec.error_vision)
                 if holds > c.max_holds:
                     return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
-                m = self.source.measure(state)
+                state, m = self._hold(state, m, result)
                 continue
             holds = 0
+            self._valid_lengths, self._stuck = state.length_ref.copy(), (0, 0)
             last = k == c.approach_steps
             rec = self._record(result, "approach", k, not last, "", m, x_ref, state)
             result.approach_fk.append(rec.error_fk)
@@ -414,47 +454,67 @@ class StampRoutine:
             if self.learner is not None and not out.stopped and m.theta is not None:
                 # the executed change includes the co-contraction relief
                 self.learner.observe(theta_before, m.theta, state.length_ref - l_before, tension_before)
-        # ---- descent: feedback every `descend_step` until contact
+        # ---- descent: feedback every `descend_step` down to `hover_height`, an xy servo there, then
+        # `touch_step`s until contact
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
-        prev_z = None
-        holds = 0
-        at_level = 0
+        prev_z, last_drop = None, 0.0
+        holds = at_level = hover_steps = 0
         for k in range(c.descend_max_steps):
             if m.theta is None:
                 holds += 1
-                result.holds += 1
                 self._record(result, "descend", k, False, f"hold: {m.reason}", m, self.targets.x_place, state)
                 if holds > c.max_holds:
                     return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
-                m = self.source.measure(state)
+                state, m = self._hold(state, m, result)
                 continue
             holds = 0
+            self._valid_lengths, self._stuck = state.length_ref.copy(), (0, 0)
             contact = ""
             if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin:
                 contact = f"measured face {1e3 * (m.x_face[2] - surface):.1f} mm above the paper"
             elif state.tension.max() > c.contact_tension:
                 contact = f"tension {state.tension.max():.0f} N > {c.contact_tension:.0f} N"
-            elif prev_z is not None and m.x_face is not None and h <= 1e-9:
+            elif prev_z is not None and m.x_face is not None and last_drop > 0 and h <= 1e-9:
                 drop = prev_z - float(m.x_face[2])
-                if drop < c.stall_fraction * c.descend_step:
-                    contact = f"stall: face moved {drop * 1e3:.1f} mm on a {c.descend_step * 1e3:.0f} mm step"
+                if drop < c.stall_fraction * last_drop:
+                    contact = f"stall: face moved {drop * 1e3:.1f} mm on a {last_drop * 1e3:.0f} mm step"
             x_level = self.targets.x_place + np.array([0.0, 0.0, h])
             rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
             result.descent_true.append(rec.error_true)
             if contact:
                 result.contact_step, result.contact_reason = k, contact
                 break
-            self._outer(m, x_level, theta_ref, horizontal=True)
+            hovering = h <= c.hover_height + 1e-9
+            self._outer(m, x_level, theta_ref, horizontal=True, gated=not (hovering and c.hover_ungated))
             prev_z = None if m.x_face is None else float(m.x_face[2])
             e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
-            at_level += 1
-            if k == 0 or e_xy <= c.level_tol or at_level >= c.level_max_steps:  # next level down
-                h, at_level = max(h - c.descend_step, -c.descend_step), 0
+            h_prev = h
+            if h > c.hover_height + 1e-9:  # coarse levels
+                at_level += 1
+                if k == 0 or e_xy <= c.level_tol or at_level >= c.level_max_steps:
+                    h, at_level = max(h - c.descend_step, c.hover_height), 0
+            elif h > 1e-9 and e_xy > c.hover_tol and hover_steps < c.hover_max_steps:
+                hover_steps += 1  # xy servo at this height
+            else:  # touch down
+                h = max(h - c.touch_step, -c.touch_step)
+            last_drop = h_prev - h
+            x_next = self.targets.x_place + np.array([0.0, 0.0, h])
+            if c.descent_mode == "cartesian" and m.x_face is not None:
+                # incremental Cartesian servo: the design-model step that moves the face by the measured error
+                x_fk = self.ik.face_pose(m.theta)[0]
+                goal = self.ik.solve(x_fk + c.cartesian_gain * (x_next - m.x_face), m.theta, tilt=tuple(self.tilt), check=False).theta
+                delta = self.geo.motor_lengths(goal) - self.geo.motor_lengths(m.theta)
+                out, state = self._execute(state, delta, result)
+            elif c.touch_mode == "offset" and h_prev <= c.hover_height + 1e-9 and last_drop > 0:
+                # a fixed design-model length offset straight down (no feedback step)
+                th0 = self._solve(self.targets.x_place + np.array([0.0, 0.0, h_prev]), theta_ref)
+                theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), th0)
+                delta = self.geo.motor_lengths(theta_ref) - self.geo.motor_lengths(th0)
+                out, state = self._execute(state, delta, result, relieve=False)
             else:
-                prev_z = None  # a correction step at the same level is not a descent (no stall test)
-            theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
-            out, state = self.feedback_step(state, theta_ref, m, result, False)
+                theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
+                out, state = self.feedback_step(state, theta_ref, m, result, False)
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:

@@ -49,6 +49,7 @@ class TypeBController(FeedbackController):
         stall_ratio: float = 0.8,
         learned_trials: int | None = None,
         trust_radius: float | None = None,
+        anchor_zero: bool = False,
     ) -> None:
         if loss not in LOSSES:
             raise ConfigError(f"unknown loss {loss!r}; choose one of {LOSSES}")
@@ -61,6 +62,7 @@ class TypeBController(FeedbackController):
         self._gammas = torch.linspace(0.0, gamma_max, n_batch, dtype=torch.float32)
         self.learned_trials = learned_trials
         self.trust_radius = trust_radius
+        self.anchor_zero = anchor_zero
         self._last_error: float | None = None
         self._trial = 0
         self.fallbacks = 0
@@ -88,13 +90,23 @@ class TypeBController(FeedbackController):
         if (self.fallback_on_stall and stalled) or late:
             self.fallbacks += 1
             return dl_geo
-        dl = self.solve(theta, state.tension, theta_ref, dl_geo)[0]
+        goal = theta_ref
+        if self.anchor_zero:  # solve for the predicted change: h_B(θ, Δl) − h_B(θ, 0) = θ_ref − θ
+            goal = theta_ref + self.predict(theta, state.tension, np.zeros_like(dl_geo)) - theta
+        dl = self.solve(theta, state.tension, goal, dl_geo)[0]
         if self.trust_radius is not None:  # stay within a ball around the basic-feedback step
             dev = dl - dl_geo
             n = float(np.linalg.norm(dev))
             if n > self.trust_radius:
                 dl = dl_geo + dev * (self.trust_radius / n)
         return dl
+
+    def predict(self, theta: np.ndarray, tension: np.ndarray, dl: np.ndarray) -> np.ndarray:
+        """The network's θ' [rad] (5,) after Δl [m] (10,) from θ [rad] (NumPy fast path)."""
+        net = self.network
+        prefix = np.concatenate([theta, net.context_features(np.asarray(tension, float))])
+        y, _ = PrefixedMLP(net.numpy_params(), prefix).forward(np.asarray(dl, float)[None])
+        return theta + y[0] if net.residual else y[0]
 
     def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
         """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path).

@@ -39,7 +39,19 @@ __all__ = [
 ]
 
 PAPER_VARIANTS = ("A", "B")
-VARIANTS = ("A", "B", "B_tension", "B_slack", "B_delta", "B_fallback", "B_replay", "B_first", "B_local", "B_trust")
+VARIANTS = (
+    "A",
+    "B",
+    "B_tension",
+    "B_slack",
+    "B_delta",
+    "B_fallback",
+    "B_replay",
+    "B_first",
+    "B_local",
+    "B_trust",
+    "B_anchor",
+)
 VARIANT_DESCRIPTIONS = {
     "A": "paper Type A: Δl = h_A(θ_cur, θ_ref)",
     "B": "paper Type B: θ_ref = h_B(θ_cur, Δl), input optimisation with L0",
@@ -51,6 +63,7 @@ VARIANT_DESCRIPTIONS = {
     "B_first": "Type B for the first feedback trial of an episode, then the BFC step",
     "B_local": "Type B pretrained on local steps, Δθ ~ N(0, 0.15 rad) instead of 0.5 (5x more precise for small Δl)",
     "B_trust": "B_local whose Δl stays within 3 mm (‖·‖₂) of the BFC step: learning corrects BFC, never replaces it",
+    "B_anchor": "Type B solved for the predicted change h_B(θ, Δl) − h_B(θ, 0) = θ_ref − θ (zero command, zero motion)",
 }
 
 
@@ -88,7 +101,7 @@ def make_learned(
     """A fresh (pretrained, not yet online-trained) controller of `variant` with its learner."""
     if variant not in VARIANTS:
         raise ConfigError(f"unknown variant {variant!r}; choose from {VARIANTS}")
-    base = {"B_fallback": "B", "B_replay": "B", "B_first": "B", "B_local": "B", "B_trust": "B"}.get(variant, variant)
+    base = {"B_fallback": "B", "B_replay": "B", "B_first": "B", "B_local": "B", "B_trust": "B", "B_anchor": "B"}.get(variant, variant)
     if variant in ("B_local", "B_trust"):
         pretrain = dataclasses.replace(pretrain, sigma_rad=0.15)
     network = copy.deepcopy(pretrained_network(base, geo, pretrain, seed=0, cache_dir=cache_dir, progress=progress))
@@ -107,6 +120,7 @@ def make_learned(
             fallback_on_stall=variant == "B_fallback",
             learned_trials=1 if variant == "B_first" else None,
             trust_radius=0.003 if variant == "B_trust" else None,
+            anchor_zero=variant == "B_anchor",
         )
     controller.name = variant
     return LearnedController(variant, controller, network, learner)

@@ -117,7 +117,7 @@ def test_hold_on_missing_observation_issues_no_command(scene_arm):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: True)
     ctrl = _StepController(geo)
-    cfg = RoutineConfig(approach_steps=3, max_holds=4)
+    cfg = RoutineConfig(approach_steps=3, max_holds=4, recover_hidden=100)  # no recovery move: holds only
     result = _routine(counter, geo, scene_cfg, source, ctrl, cfg).run(waypoints=False)
     assert result.aborted and "no valid estimate" in result.abort_reason
     assert ctrl.calls == 0  # no feedback command was computed
@@ -146,6 +146,42 @@ def test_hold_then_continue_with_alternating_frames(scene_arm):
         if hidden:
             assert source.log[i + 1][1] == n_cmd
     assert ctrl.calls == sum(s.commanded for s in result.steps if s.phase in ("approach", "descend"))
+
+
+class _RejectingSource:
+    """Joint-sensor source whose frames at the pose after command number `bad` are seen but rejected (as a
+    view that fails the estimator's checks would be); logs (valid, l_ref) per frame."""
+
+    def __init__(self, ik, counter, bad):
+        self.inner, self.counter, self.bad, self.log = JointSensorSource(ik), counter, bad, []
+
+    def measure(self, state):
+        m = self.inner.measure(state)
+        rejected = self.counter.commands == self.bad
+        self.log.append((not rejected, state.length_ref.copy()))
+        if rejected:
+            return Measurement(None, "IK residual 20.0 mm / 3.00 deg", m.x_face)
+        return m
+
+
+def test_a_view_rejected_at_rest_moves_back_to_the_last_valid_pose(scene_arm):
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _RejectingSource(ik, counter, bad=2)  # the pose after the 2nd feedback command is rejected
+    cfg = RoutineConfig(approach_steps=4, descend_max_steps=1, rock_cycles=0, recover_rejected=2, max_holds=5)
+    result = _routine(counter, geo, scene_cfg, source, _StepController(geo), cfg).run(waypoints=False)
+    assert not result.aborted
+    assert result.recoveries == 1
+    valid = [i for i, (ok, _) in enumerate(source.log) if ok]
+    first_bad = next(i for i, (ok, _) in enumerate(source.log) if not ok)
+    assert not source.log[first_bad + 1][0]  # the same view is rejected again at rest: a hold, no command
+    np.testing.assert_array_equal(source.log[first_bad][1], source.log[first_bad + 1][1])
+    # then the arm returns to the lengths of the last valid frame, where the estimate is valid again
+    last_valid = max(i for i in valid if i < first_bad)
+    np.testing.assert_allclose(source.log[first_bad + 2][1], source.log[last_valid][1], atol=1e-9)
+    assert source.log[first_bad + 2][0]
 
 
 def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
