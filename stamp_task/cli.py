@@ -243,7 +243,7 @@ class TaskConfig:
     occlude_fraction: float = 0.0
     joint_sensors: bool = False
     approach_steps: int = 15
-    descend_max_steps: int = 24
+    descend_max_steps: int = 16
     saved_frames: int = 6
     variant: str = "B"
     slack_takeup: bool = False

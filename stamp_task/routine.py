@@ -63,8 +63,10 @@ class RoutineConfig:
 
     approach_steps / approach_tol: step limit and tolerance on ‖x_ref − x_cur‖ (vision) of the approach;
     descend_step: height decrement per descent step; descend_max_steps; contact_margin: contact when the
-    measured face is this close to the paper; stall_fraction: contact when a descent step moved the face
-    less than this fraction of the commanded drop; contact_tension: contact when a tension exceeds it;
+    measured face is this close to the paper while the commanded level is at most `contact_level` above it
+    (a lower vision height reading further up is a bad board pose, not contact); stall_fraction: contact when
+    a descent step to or below the paper moved the face less than this fraction of the commanded drop;
+    contact_tension: contact when a tension exceeds it;
     press_depth: commanded depth below the paper; rock_deg: rocking tilt [deg]; rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     outer_gain: gain of the Cartesian target correction; outer_max: its largest total shift;
@@ -77,18 +79,11 @@ class RoutineConfig:
     approach_steps: int = 15
     approach_tol: float = 0.003
     descend_step: float = 0.01
-    descend_max_steps: int = 24
-    hover_height: float = 0.006
-    hover_tol: float = 0.0015
-    hover_max_steps: int = 8
-    touch_step: float = 0.003
-    touch_mode: str = "feedback"
-    hover_ungated: bool = True
-    descent_mode: str = "feedback"
-    cartesian_gain: float = 0.7
+    descend_max_steps: int = 16
     level_tol: float = 0.004
     level_max_steps: int = 2
     contact_margin: float = 0.003
+    contact_level: float = 0.01
     stall_fraction: float = 0.3
     contact_tension: float = 600.0
     press_depth: float = 0.010
@@ -297,15 +292,11 @@ class StampRoutine:
         a = self.T_body_world[:3, :3] @ R_world_hand[:, 0]
         return float(np.arccos(np.clip(a[2], -1.0, 1.0)))
 
-    def _outer(
-        self, m: Measurement, x_target: np.ndarray, theta_ref: np.ndarray, horizontal: bool, gated: bool = True
-    ) -> None:
-        """Update the IK target shift [m] and tilt command [rad] from the vision-measured face pose (with `gated`,
-        only once the joint loop is within `outer_joint_gate` of θ_ref)."""
+    def _outer(self, m: Measurement, x_target: np.ndarray, theta_ref: np.ndarray, horizontal: bool) -> None:
+        """Update the IK target shift [m] and tilt command [rad] from the vision-measured face pose, once the
+        joint loop is within `outer_joint_gate` of θ_ref."""
         c = self.config
-        if m.x_face is None or m.theta is None:
-            return
-        if gated and np.linalg.norm(theta_ref - m.theta) >= c.outer_joint_gate:
+        if m.x_face is None or m.theta is None or np.linalg.norm(theta_ref - m.theta) >= c.outer_joint_gate:
             return
         e = x_target - m.x_face
         if horizontal:
@@ -382,7 +373,7 @@ class StampRoutine:
                 delta = np.full(len(state.length_ref), c.relief_step)
             else:
                 delta = back - state.length_ref
-            out, state = self._execute(state, delta, result)
+            _, state = self._execute(state, delta, result)
             result.recoveries += 1
         return state, self.source.measure(state)
 
@@ -454,12 +445,11 @@ class StampRoutine:
             if self.learner is not None and not out.stopped and m.theta is not None:
                 # the executed change includes the co-contraction relief
                 self.learner.observe(theta_before, m.theta, state.length_ref - l_before, tension_before)
-        # ---- descent: feedback every `descend_step` down to `hover_height`, an xy servo there, then
-        # `touch_step`s until contact
+        # ---- descent: feedback every `descend_step` until contact
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
-        holds = at_level = hover_steps = 0
+        holds = at_level = 0
         for k in range(c.descend_max_steps):
             if m.theta is None:
                 holds += 1
@@ -471,7 +461,7 @@ class StampRoutine:
             holds = 0
             self._valid_lengths, self._stuck = state.length_ref.copy(), (0, 0)
             contact = ""
-            if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin:
+            if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin and h <= c.contact_level + 1e-9:
                 contact = f"measured face {1e3 * (m.x_face[2] - surface):.1f} mm above the paper"
             elif state.tension.max() > c.contact_tension:
                 contact = f"tension {state.tension.max():.0f} N > {c.contact_tension:.0f} N"
@@ -485,36 +475,19 @@ class StampRoutine:
             if contact:
                 result.contact_step, result.contact_reason = k, contact
                 break
-            hovering = h <= c.hover_height + 1e-9
-            self._outer(m, x_level, theta_ref, horizontal=True, gated=not (hovering and c.hover_ungated))
+            self._outer(m, x_level, theta_ref, horizontal=True)
             prev_z = None if m.x_face is None else float(m.x_face[2])
             e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
             h_prev = h
-            if h > c.hover_height + 1e-9:  # coarse levels
+            if h > 1e-9:  # levels above the paper: the next one once the horizontal error is small
                 at_level += 1
                 if k == 0 or e_xy <= c.level_tol or at_level >= c.level_max_steps:
-                    h, at_level = max(h - c.descend_step, c.hover_height), 0
-            elif h > 1e-9 and e_xy > c.hover_tol and hover_steps < c.hover_max_steps:
-                hover_steps += 1  # xy servo at this height
-            else:  # touch down
-                h = max(h - c.touch_step, -c.touch_step)
+                    h, at_level = max(h - c.descend_step, 0.0), 0
+            else:  # at the paper: aim one step below it until contact
+                h = -c.descend_step
             last_drop = h_prev - h
-            x_next = self.targets.x_place + np.array([0.0, 0.0, h])
-            if c.descent_mode == "cartesian" and m.x_face is not None:
-                # incremental Cartesian servo: the design-model step that moves the face by the measured error
-                x_fk = self.ik.face_pose(m.theta)[0]
-                goal = self.ik.solve(x_fk + c.cartesian_gain * (x_next - m.x_face), m.theta, tilt=tuple(self.tilt), check=False).theta
-                delta = self.geo.motor_lengths(goal) - self.geo.motor_lengths(m.theta)
-                out, state = self._execute(state, delta, result)
-            elif c.touch_mode == "offset" and h_prev <= c.hover_height + 1e-9 and last_drop > 0:
-                # a fixed design-model length offset straight down (no feedback step)
-                th0 = self._solve(self.targets.x_place + np.array([0.0, 0.0, h_prev]), theta_ref)
-                theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), th0)
-                delta = self.geo.motor_lengths(theta_ref) - self.geo.motor_lengths(th0)
-                out, state = self._execute(state, delta, result, relieve=False)
-            else:
-                theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
-                out, state = self.feedback_step(state, theta_ref, m, result, False)
+            theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
+            out, state = self.feedback_step(state, theta_ref, m, result, False)
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:

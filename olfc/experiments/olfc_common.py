@@ -101,7 +101,9 @@ def make_learned(
     """A fresh (pretrained, not yet online-trained) controller of `variant` with its learner."""
     if variant not in VARIANTS:
         raise ConfigError(f"unknown variant {variant!r}; choose from {VARIANTS}")
-    base = {"B_fallback": "B", "B_replay": "B", "B_first": "B", "B_local": "B", "B_trust": "B", "B_anchor": "B"}.get(variant, variant)
+    base = {"B_fallback": "B", "B_replay": "B", "B_first": "B", "B_local": "B", "B_trust": "B", "B_anchor": "B"}.get(
+        variant, variant
+    )
     if variant in ("B_local", "B_trust"):
         pretrain = dataclasses.replace(pretrain, sigma_rad=0.15)
     network = copy.deepcopy(pretrained_network(base, geo, pretrain, seed=0, cache_dir=cache_dir, progress=progress))

@@ -194,3 +194,17 @@ def test_trust_radius_keeps_delta_near_the_bfc_step(geo, pool, rng):
         dl = ctrl.delta_length(state, REF)
         dl_geo = geo.lengths(REF) - geo.lengths(th)
         assert np.linalg.norm(dl - dl_geo) <= 0.003 + 1e-12
+
+
+def test_anchored_type_b_sends_nothing_at_the_target_and_the_paper_form_does(geo, pool):
+    """anchor_zero solves h_B(θ, Δl) − h_B(θ, 0) = θ_ref − θ: at θ_ref = θ the answer is exactly Δl = 0, while
+    the paper's form chases the network's own bias h_B(θ, 0) − θ of an untrained network."""
+    from olfc.body import BodyState
+
+    net = _scaled_b(pool)
+    state = BodyState(THETA, np.zeros(10), np.full(10, 30.0), np.zeros(10), 0.0, np.zeros(10, bool))
+    anchored = TypeBController(net, geo, anchor_zero=True).delta_length(state, THETA)
+    np.testing.assert_array_equal(anchored, np.zeros(10))
+    bias = TypeBController(net, geo).predict(THETA, np.zeros(10), np.zeros(10)) - THETA
+    assert np.linalg.norm(bias) > 1e-3
+    assert np.linalg.norm(TypeBController(net, geo).delta_length(state, THETA)) > 0.0

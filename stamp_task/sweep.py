@@ -1,0 +1,184 @@
+"""`stamp-sweep --out DIR`: the stamp task over several bodies and desk placements, summarised.
+
+One `stamp-task` run is one sample of a chaotic process (stick-slip in the joints decides where a step
+lands), so a single imprint or error curve says little. The sweep runs the task for every (body seed,
+marker offset) pair, each with its own calibration, and reports per run and as medians: the approach
+error summed over the steps before and after learning, the fraction of steps where after ≤ before, the
+final approach errors, and the imprint (centre error [mm], peak force [N], coverage). Units: mm, N.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from olfc.errors import OlfcError
+
+__all__ = ["summarise_run", "sweep_main"]
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError as exc:
+        raise OlfcError(f"expected a comma list of integers, got {text!r}") from exc
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError as exc:
+        raise OlfcError(f"expected a comma list of numbers, got {text!r}") from exc
+
+
+def summarise_run(metrics: dict) -> dict:
+    """Per-run figures from a `stamp-task` metrics dict (mm, N). Steps without a measurement are skipped."""
+    before = [v for v in metrics["before"]["position_error_mm"]]
+    after = [v for v in metrics["after"]["position_error_mm"]] if metrics.get("after") else []
+    n = max(len(before), len(after))
+
+    def padded(curve):  # a curve that stopped at the tolerance keeps its last value
+        last = next((v for v in reversed(curve) if v is not None), np.nan)
+        return np.array([np.nan if v is None else v for v in curve] + [last] * (n - len(curve)), float)
+
+    b, a = padded(before), padded(after) if after else None
+    imp = metrics["imprint"]
+    row = {
+        "approach_sum_before_mm": float(np.nansum(b)),
+        "final_before_mm": float(b[-1]),
+        "imprint_center_error_mm": imp["center_error_mm"],
+        "imprint_peak_force_N": imp["peak_force_N"],
+        "imprint_coverage": imp["coverage"],
+        "aborted": metrics["aborted"],
+    }
+    if a is not None:
+        ok = ~np.isnan(a[1:]) & ~np.isnan(b[1:])
+        row.update(
+            approach_sum_after_mm=float(np.nansum(a)),
+            final_after_mm=float(a[-1]),
+            fraction_steps_after_le_before=float(np.mean(a[1:][ok] <= b[1:][ok])) if ok.any() else None,
+        )
+    return row
+
+
+def _median(rows: list[dict], key: str) -> float | None:
+    v = np.array([r[key] for r in rows if r.get(key) is not None], float)
+    return float(np.median(v)) if v.size else None
+
+
+def sweep_main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="stamp-sweep", description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True, help="output directory (one sub-folder per run)")
+    p.add_argument("--body-seeds", default="0,1,2", help="comma list of body seeds (default 0,1,2)")
+    p.add_argument("--marker-offsets-mm", default="-15,0,15", help="comma list of desk shifts [mm] (default -15,0,15)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every run (default 0)")
+    p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
+    p.add_argument("--variant", default="B", help="Type B variant (default B, the paper's)")
+    p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
+    p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    args = p.parse_args(argv)
+    from calibration.cli import CalibrateConfig, run_calibration
+    from stamp_task.cli import TaskConfig, run_task
+
+    t0 = time.perf_counter()
+    try:
+        bodies, offsets = _int_list(args.body_seeds), _float_list(args.marker_offsets_mm)
+        if not bodies or not offsets:
+            raise OlfcError("--body-seeds and --marker-offsets-mm must not be empty")
+        configs = [
+            TaskConfig(
+                seed=args.seed,
+                body_seed=b,
+                marker_offset_mm=o,
+                learning=not args.no_learning,
+                variant=args.variant,
+                width=args.width,
+                height=args.height,
+            )
+            for b in bodies
+            for o in offsets
+        ]
+        rows = []
+        for cfg in tqdm(configs, desc="stamp sweep"):
+            cal_dir = args.out / f"calibration_body{cfg.body_seed}"
+            if not (cal_dir / "calibration.json").exists():
+                run_calibration(
+                    CalibrateConfig(seed=cfg.seed, body_seed=cfg.body_seed, width=cfg.width, height=cfg.height),
+                    cal_dir,
+                )
+            run_dir = args.out / f"body{cfg.body_seed}_offset{cfg.marker_offset_mm:+.0f}mm"
+            m = run_task(cfg, run_dir, cal_dir / "calibration.json", progress=False)
+            rows.append({"body_seed": cfg.body_seed, "marker_offset_mm": cfg.marker_offset_mm, **summarise_run(m)})
+    except (OlfcError, ValueError, OSError) as exc:
+        print(f"stamp-sweep: error: {exc}", file=sys.stderr)
+        return 2
+    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "aborted")]
+    imprint = np.array([np.nan if r["imprint_center_error_mm"] is None else r["imprint_center_error_mm"] for r in rows])
+    summary = {
+        "runs": rows,
+        "median": {k: _median(rows, k) for k in keys},
+        "imprint_within_2mm": int(np.sum(imprint <= 2.0)),
+        "no_imprint": int(np.sum(np.isnan(imprint))),
+        "after_sum_below_before": (
+            None
+            if args.no_learning
+            else int(sum(r["approach_sum_after_mm"] < r["approach_sum_before_mm"] for r in rows))
+        ),
+        "n_runs": len(rows),
+        "config": vars(args) | {"out": str(args.out)},
+        "runtime_s": time.perf_counter() - t0,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+    _plot(rows, args.out / "sweep.png", learning=not args.no_learning)
+    med = summary["median"]
+    print(
+        f"{len(rows)} runs: imprint centre median {med['imprint_center_error_mm']:.1f} mm "
+        f"({summary['imprint_within_2mm']} within 2 mm, {summary['no_imprint']} without contact); "
+        + (
+            ""
+            if args.no_learning
+            else f"approach error sum before/after median {med['approach_sum_before_mm']:.0f}/"
+            f"{med['approach_sum_after_mm']:.0f} mm, after < before in {summary['after_sum_below_before']}; "
+        )
+        + f"{summary['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
+    )
+    return 0
+
+
+def _plot(rows: list[dict], path: Path, learning: bool) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    labels = [f"b{r['body_seed']}\n{r['marker_offset_mm']:+.0f}" for r in rows]
+    x = np.arange(len(rows))
+    axes[0].bar(x - 0.2, [r["approach_sum_before_mm"] for r in rows], 0.4, label="before learning")
+    if learning:
+        axes[0].bar(x + 0.2, [r["approach_sum_after_mm"] for r in rows], 0.4, label="after learning")
+    axes[0].set(xticks=x, xticklabels=labels, ylabel="Σ approach error [mm]", title="approach (body / offset mm)")
+    axes[0].legend()
+    err = [np.nan if r["imprint_center_error_mm"] is None else r["imprint_center_error_mm"] for r in rows]
+    axes[1].bar(x, err, color="gray")
+    axes[1].axhline(2.0, color="r", ls="--", label="goal 2 mm")
+    axes[1].set(xticks=x, xticklabels=labels, ylabel="imprint centre error [mm]", title="imprint (final run)")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(sweep_main())

@@ -1,0 +1,38 @@
+"""stamp-sweep: per-run summary figures and bad input."""
+
+from __future__ import annotations
+
+import pytest
+
+from stamp_task.sweep import summarise_run, sweep_main
+
+
+def _metrics(before, after, center=1.5):
+    imprint = {"center_error_mm": center, "peak_force_N": 20.0, "coverage": 0.5}
+    return {
+        "before": {"position_error_mm": before},
+        "after": None if after is None else {"position_error_mm": after},
+        "imprint": imprint,
+        "aborted": False,
+    }
+
+
+def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
+    row = summarise_run(_metrics([80.0, 40.0, 20.0, 10.0], [80.0, 5.0]))
+    assert row["approach_sum_before_mm"] == pytest.approx(150.0)
+    assert row["approach_sum_after_mm"] == pytest.approx(80.0 + 5.0 * 3)  # the converged value is held
+    assert row["final_after_mm"] == pytest.approx(5.0) and row["final_before_mm"] == pytest.approx(10.0)
+    assert row["fraction_steps_after_le_before"] == pytest.approx(1.0)
+
+
+def test_summary_counts_steps_where_after_is_worse_and_skips_holds():
+    row = summarise_run(_metrics([80.0, 40.0, None, 10.0], [80.0, 50.0, 30.0, 5.0], center=None))
+    assert row["fraction_steps_after_le_before"] == pytest.approx(0.5)  # step 2 is a hold in before: skipped
+    assert row["imprint_center_error_mm"] is None
+    assert "approach_sum_after_mm" not in summarise_run(_metrics([80.0, 40.0], None))
+
+
+def test_bad_lists_exit_2(tmp_path, capsys):
+    assert sweep_main(["--out", str(tmp_path), "--body-seeds", "zero"]) == 2
+    assert "comma list" in capsys.readouterr().err
+    assert sweep_main(["--out", str(tmp_path), "--marker-offsets-mm", ""]) == 2
