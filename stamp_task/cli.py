@@ -430,6 +430,7 @@ def run_task(
             "contact_step": result.contact_step,
             "contact_reason": result.contact_reason,
             "holds": result.holds,
+            "recoveries": result.recoveries,
             "guard_stops": result.guard_stops,
             "aborted": result.aborted,
             "abort_reason": result.abort_reason,
