@@ -247,7 +247,6 @@ class TaskConfig:
     saved_frames: int = 6
     variant: str = "B"
     slack_takeup: bool = False
-    practice_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
@@ -465,7 +464,7 @@ def run_task(
             targets.x_ref,
             routine_b.theta_ref,
             rng,
-            LearningConfig(config.episodes, config.trials, waypoint_fraction=config.practice_fraction),
+            LearningConfig(config.episodes, config.trials),
             on_progress,
             start_posture=np.deg2rad(WAYPOINTS_DEG[-1]),
         )

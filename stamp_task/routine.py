@@ -351,18 +351,31 @@ class StampRoutine:
             float(np.rad2deg(self.true_tilt())),
         )
         result.steps.append(rec)
+        if phase == "approach":
+            result.approach_fk.append(rec.error_fk)
+            result.approach_true.append(rec.error_true)
+            result.approach_vision.append(rec.error_vision)
         if self.on_frame is not None:
             self.on_frame(phase, k, m)
         if self.progress is not None:
             self.progress(phase, k)
         return rec
 
-    def _hold(self, state: BodyState, m: Measurement, result: RoutineResult) -> tuple[BodyState, Measurement]:
-        """A frame without a valid estimate: no feedback command; re-measure. A view that keeps failing at one
-        pose (board seen but rejected `recover_rejected` times, or not seen `recover_hidden` times in a row) is a
-        property of the pose, not a passing occlusion: the arm moves back to the lengths of the last pose with a
-        valid estimate (or, with none, lengthens every muscle by `relief_step`) before re-measuring."""
+    def _valid_frame(self, state: BodyState) -> None:
+        """A frame with a valid estimate: the hold counts restart and this pose is the one to recover to."""
+        self._holds, self._stuck, self._valid_lengths = 0, (0, 0), state.length_ref.copy()
+
+    def _hold(self, result: RoutineResult, phase: str, k: int, m: Measurement, x_target, state: BodyState):
+        """A frame without a valid estimate: record a hold (no feedback command) and re-measure; returns
+        (state, measurement). After more than `max_holds` in a row it raises `_Abort`. A view that keeps failing
+        at one pose (board seen but rejected `recover_rejected` times, or not seen `recover_hidden` times in a
+        row) is a property of the pose, not a passing occlusion: the arm moves back to the lengths of the last
+        pose with a valid estimate (or, with none, lengthens every muscle by `relief_step`) before re-measuring."""
         c = self.config
+        self._holds += 1
+        self._record(result, phase, k, False, f"hold: {m.reason}", m, x_target, state)
+        if self._holds > c.max_holds:
+            raise _Abort(state, f"no valid estimate in {self._holds} consecutive frames ({m.reason})")
         result.holds += 1
         seen = m.x_face is not None
         self._stuck = (self._stuck[0] + int(seen), self._stuck[1] + int(not seen))
@@ -393,8 +406,8 @@ class StampRoutine:
                 self.progress("waypoint", k)
         return state
 
-    def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, learn: bool):
-        """One guarded Type B step from θ_cur = m.theta; the learner observes it after re-measuring."""
+    def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result):
+        """One guarded feedback step from θ_cur = m.theta toward θ_ref; returns (outcome, state)."""
         s = dataclasses.replace(state, theta=m.theta)
         delta = self.controller.delta_length(s, theta_ref)
         out, new_state = self._execute(state, delta, result)
@@ -402,44 +415,38 @@ class StampRoutine:
 
     def run(self, state: BodyState | None = None, waypoints: bool = True) -> RoutineResult:
         """The whole routine; returns the record (never raises on tension stops or lost frames)."""
-        c = self.config
         result = RoutineResult(theta_ref=self.theta_ref)
         self.shift, self.tilt = np.zeros(3), np.zeros(2)
+        self._holds = 0  # consecutive frames without a valid estimate (per phase)
         self._valid_lengths: np.ndarray | None = None
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
-        state = state or self.arm.state()
+        try:
+            return self._run(state or self.arm.state(), waypoints, result)
+        except _Abort as a:
+            return self._abort(result, a.state, a.reason)
+
+    def _run(self, state: BodyState, waypoints: bool, result: RoutineResult) -> RoutineResult:
+        c = self.config
         if waypoints:
             state = self.reach_waypoints(state, result)
         # ---- approach: feedback to x_ref
         x_ref = self.targets.x_ref
         theta_ref = self.theta_ref
-        holds = 0
         m = self.source.measure(state)
         for k in range(c.approach_steps + 1):
             if m.theta is None:
-                holds += 1
-                rec = self._record(result, "approach", k, False, f"hold: {m.reason}", m, x_ref, state)
-                result.approach_fk.append(None)
-                result.approach_true.append(rec.error_true)
-                result.approach_vision.append(rec.error_vision)
-                if holds > c.max_holds:
-                    return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
-                state, m = self._hold(state, m, result)
+                state, m = self._hold(result, "approach", k, m, x_ref, state)
                 continue
-            holds = 0
-            self._valid_lengths, self._stuck = state.length_ref.copy(), (0, 0)
+            self._valid_frame(state)
             last = k == c.approach_steps
             rec = self._record(result, "approach", k, not last, "", m, x_ref, state)
-            result.approach_fk.append(rec.error_fk)
-            result.approach_true.append(rec.error_true)
-            result.approach_vision.append(rec.error_vision)
             if last or (rec.error_vision is not None and rec.error_vision <= c.approach_tol):
                 rec.commanded = False
                 break
             self._outer(m, x_ref, theta_ref, horizontal=False)
             theta_ref = self._solve(x_ref, theta_ref)
             theta_before, tension_before, l_before = m.theta, state.tension, state.length_ref
-            out, state = self.feedback_step(state, theta_ref, m, result, True)
+            out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped
             m = self.source.measure(state)
             if self.learner is not None and not out.stopped and m.theta is not None:
@@ -449,17 +456,12 @@ class StampRoutine:
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
-        holds = at_level = 0
+        at_level = self._holds = 0
         for k in range(c.descend_max_steps):
             if m.theta is None:
-                holds += 1
-                self._record(result, "descend", k, False, f"hold: {m.reason}", m, self.targets.x_place, state)
-                if holds > c.max_holds:
-                    return self._abort(result, state, f"no valid estimate in {holds} consecutive frames ({m.reason})")
-                state, m = self._hold(state, m, result)
+                state, m = self._hold(result, "descend", k, m, self.targets.x_place, state)
                 continue
-            holds = 0
-            self._valid_lengths, self._stuck = state.length_ref.copy(), (0, 0)
+            self._valid_frame(state)
             contact = ""
             if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin and h <= c.contact_level + 1e-9:
                 contact = f"measured face {1e3 * (m.x_face[2] - surface):.1f} mm above the paper"
@@ -487,7 +489,7 @@ class StampRoutine:
                 h = -c.descend_step
             last_drop = h_prev - h
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
-            out, state = self.feedback_step(state, theta_ref, m, result, False)
+            out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:
@@ -525,6 +527,14 @@ class StampRoutine:
         out, state = self._execute(state, lift, result)
         self._record(result, "lift", 0, True, "", Measurement(None, "lift", None), x_ref, state)
         return result
+
+
+class _Abort(Exception):
+    """Raised inside the routine to stop it; `run` relaxes the arm from `state` and records `reason`."""
+
+    def __init__(self, state: BodyState, reason: str) -> None:
+        super().__init__(reason)
+        self.state, self.reason = state, reason
 
 
 def _T_world_body(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

@@ -27,24 +27,23 @@ from olfc.errors import OlfcError
 __all__ = ["summarise_run", "sweep_main"]
 
 
-def _int_list(text: str) -> list[int]:
+def _comma_list(text: str, kind: type) -> list:
+    """'a,b,c' as a list of `kind` (int or float); a clear error for anything else."""
     try:
-        return [int(v) for v in text.split(",") if v.strip()]
+        return [kind(v) for v in text.split(",") if v.strip()]
     except ValueError as exc:
-        raise OlfcError(f"expected a comma list of integers, got {text!r}") from exc
+        raise OlfcError(f"expected a comma list of {kind.__name__} values, got {text!r}") from exc
 
 
-def _float_list(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError as exc:
-        raise OlfcError(f"expected a comma list of numbers, got {text!r}") from exc
+def _imprint_errors(rows: list[dict]) -> np.ndarray:
+    """Imprint centre errors [mm] of the runs, NaN where the stamp made no contact."""
+    return np.array([np.nan if r["imprint_center_error_mm"] is None else r["imprint_center_error_mm"] for r in rows])
 
 
 def summarise_run(metrics: dict) -> dict:
     """Per-run figures from a `stamp-task` metrics dict (mm, N). Steps without a measurement are skipped."""
-    before = [v for v in metrics["before"]["position_error_mm"]]
-    after = [v for v in metrics["after"]["position_error_mm"]] if metrics.get("after") else []
+    before = metrics["before"]["position_error_mm"]
+    after = metrics["after"]["position_error_mm"] if metrics.get("after") else []
     n = max(len(before), len(after))
 
     def padded(curve):  # a curve that stopped at the tolerance keeps its last value
@@ -92,7 +91,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     try:
-        bodies, offsets = _int_list(args.body_seeds), _float_list(args.marker_offsets_mm)
+        bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
         if not bodies or not offsets:
             raise OlfcError("--body-seeds and --marker-offsets-mm must not be empty")
         configs = [
@@ -123,7 +122,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
         print(f"stamp-sweep: error: {exc}", file=sys.stderr)
         return 2
     keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "aborted")]
-    imprint = np.array([np.nan if r["imprint_center_error_mm"] is None else r["imprint_center_error_mm"] for r in rows])
+    imprint = _imprint_errors(rows)
     summary = {
         "runs": rows,
         "median": {k: _median(rows, k) for k in keys},
@@ -170,8 +169,7 @@ def _plot(rows: list[dict], path: Path, learning: bool) -> None:
         axes[0].bar(x + 0.2, [r["approach_sum_after_mm"] for r in rows], 0.4, label="after learning")
     axes[0].set(xticks=x, xticklabels=labels, ylabel="Σ approach error [mm]", title="approach (body / offset mm)")
     axes[0].legend()
-    err = [np.nan if r["imprint_center_error_mm"] is None else r["imprint_center_error_mm"] for r in rows]
-    axes[1].bar(x, err, color="gray")
+    axes[1].bar(x, _imprint_errors(rows), color="gray")
     axes[1].axhline(2.0, color="r", ls="--", label="goal 2 mm")
     axes[1].set(xticks=x, xticklabels=labels, ylabel="imprint centre error [mm]", title="imprint (final run)")
     axes[1].legend()

@@ -101,12 +101,16 @@ class TypeBController(FeedbackController):
                 dl = dl_geo + dev * (self.trust_radius / n)
         return dl
 
-    def predict(self, theta: np.ndarray, tension: np.ndarray, dl: np.ndarray) -> np.ndarray:
-        """The network's θ' [rad] (5,) after Δl [m] (10,) from θ [rad] (NumPy fast path)."""
+    def _network_at(self, theta: np.ndarray, tension: np.ndarray) -> PrefixedMLP:
+        """h_B with the fixed inputs (θ, context of the tensions) folded in: a function of Δl only."""
         net = self.network
         prefix = np.concatenate([theta, net.context_features(np.asarray(tension, float))])
-        y, _ = PrefixedMLP(net.numpy_params(), prefix).forward(np.asarray(dl, float)[None])
-        return theta + y[0] if net.residual else y[0]
+        return PrefixedMLP(net.numpy_params(), prefix)
+
+    def predict(self, theta: np.ndarray, tension: np.ndarray, dl: np.ndarray) -> np.ndarray:
+        """The network's θ' [rad] (5,) after Δl [m] (10,) from θ [rad] (NumPy fast path)."""
+        y, _ = self._network_at(theta, tension).forward(np.asarray(dl, float)[None])
+        return theta + y[0] if self.network.residual else y[0]
 
     def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
         """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path).
@@ -115,8 +119,7 @@ class TypeBController(FeedbackController):
         candidates; the chosen candidate's activations are reused for the next round's gradient.
         """
         net = self.network
-        prefix = np.concatenate([theta, net.context_features(np.asarray(tension, float))])
-        f = PrefixedMLP(net.numpy_params(), prefix)
+        f = self._network_at(theta, tension)
         gammas = self._gammas.double().numpy()
         dl = np.asarray(dl_init, float)[None]
         y, acts = f.forward(dl)
