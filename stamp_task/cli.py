@@ -247,9 +247,13 @@ class TaskConfig:
     saved_frames: int = 6
     variant: str = "B"
     slack_takeup: bool = False
+    dither_deg: float = 10.0
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
+
+        if not 0.0 <= self.dither_deg <= 30.0:
+            raise OlfcError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
         if self.variant not in VARIANTS or self.variant == "A":
             raise OlfcError(
@@ -286,6 +290,7 @@ def run_task(
     import matplotlib.pyplot as plt
 
     from calibration.transforms import invert
+    from olfc.control.dither import DitherConfig, DitheredBody
     from olfc.experiments.olfc_common import make_learned
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
@@ -314,6 +319,9 @@ def run_task(
         extend=StampScene(scene_cfg).extend,
     )
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    plant = arm  # what the controllers command: the arm, or the arm with dithered settling
+    if config.dither_deg > 0:
+        plant = DitheredBody(arm, geo, DitherConfig(amplitude=np.deg2rad(config.dither_deg)))
     camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
     tracker = MarkerTracker(cal)
     estimator = JointEstimator(tracker, geo, arm.joint_limits)
@@ -399,7 +407,7 @@ def run_task(
             source.theta_prior = source.last_valid = None
         learned.controller.reset()
         routine = StampRoutine(
-            arm,
+            plant,
             geo,
             learned.controller,
             source,
@@ -455,7 +463,7 @@ def run_task(
     learning = None
     if config.learning:
         lsum = run_learning_phase(
-            arm,
+            plant,
             geo,
             learned.controller,
             learned.learner,
@@ -511,6 +519,14 @@ def run_task(
             "saved": saved,
             "rendered": getattr(source, "frames", 0),
             "occluded": getattr(source, "occluded_frames", 0),
+        },
+        "dither": None
+        if not isinstance(plant, DitheredBody)
+        else {
+            **{k: float(v) for k, v in dataclasses.asdict(plant.config).items()},
+            "amplitude_deg": float(np.rad2deg(plant.config.amplitude)),
+            "dithered_commands": plant.dithers,
+            "stopped_by_tension_limit": plant.dither_stops,
         },
         "runtime_s": time.perf_counter() - t_start,
     }
@@ -587,6 +603,13 @@ def task_main(argv: list[str] | None = None) -> int:
         help="the simulated muscle drivers wind slack wires to 5 N (default off: the paper's pure length control)",
     )
     p.add_argument(
+        "--dither-deg",
+        type=float,
+        default=10.0,
+        help="first amplitude [deg] of the decaying per-joint dither after every free-space command, which "
+        "erases the joint-friction history (0 = off, the paper's plain commands; default 10)",
+    )
+    p.add_argument(
         "--variant",
         default="B",
         help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
@@ -607,6 +630,7 @@ def task_main(argv: list[str] | None = None) -> int:
             approach_steps=args.approach_steps,
             variant=args.variant,
             slack_takeup=args.slack_takeup,
+            dither_deg=args.dither_deg,
         )
         m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
     except (OlfcError, ValueError, OSError) as exc:

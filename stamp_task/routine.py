@@ -27,6 +27,7 @@ import numpy as np
 
 from calibration.transforms import invert
 from olfc.body import BodyState
+from olfc.control.dither import DitheredBody
 from olfc.control.safety import GuardedOutcome, SafetyGuard
 from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
@@ -420,10 +421,16 @@ class StampRoutine:
         self._holds = 0  # consecutive frames without a valid estimate (per phase)
         self._valid_lengths: np.ndarray | None = None
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
+        dither = self.arm if isinstance(self.arm, DitheredBody) else None
+        if dither is not None:
+            dither.enabled, dither.scale, dither.theta_hint = True, 1.0, self.theta_ref
         try:
             return self._run(state or self.arm.state(), waypoints, result)
         except _Abort as a:
             return self._abort(result, a.state, a.reason)
+        finally:
+            if dither is not None:
+                dither.enabled, dither.scale, dither.directions = True, 1.0, np.eye(5)
 
     def _run(self, state: BodyState, waypoints: bool, result: RoutineResult) -> RoutineResult:
         c = self.config
@@ -455,6 +462,7 @@ class StampRoutine:
         # ---- descent: feedback every `descend_step` until contact
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
+        h0 = h
         prev_z, last_drop = None, 0.0
         at_level = self._holds = 0
         for k in range(c.descend_max_steps):
@@ -488,6 +496,8 @@ class StampRoutine:
             else:  # at the paper: aim one step below it until contact
                 h = -c.descend_step
             last_drop = h_prev - h
+            if isinstance(self.arm, DitheredBody):  # smaller excursions near the paper, none at it
+                self.arm.scale = float(np.clip(h / h0, 0.0, 1.0)) ** 2
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped
@@ -497,6 +507,8 @@ class StampRoutine:
         result.outer_correction = self.shift.copy()
         result.tilt_correction = self.tilt.copy()
         # ---- press and rocking: fixed length offsets, feedback frozen; sample the imprint at rest
+        if isinstance(self.arm, DitheredBody):  # a dither in contact would slide the stamp over the paper
+            self.arm.enabled = False
         l_contact = state.length_ref.copy()
         theta_surface = self._solve(self.targets.x_place, theta_ref)
         l_surface = self.geo.motor_lengths(theta_surface)

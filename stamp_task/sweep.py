@@ -83,6 +83,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="seed of every run (default 0)")
     p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
     p.add_argument("--variant", default="B", help="Type B variant (default B, the paper's)")
+    p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     args = p.parse_args(argv)
@@ -101,6 +102,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 marker_offset_mm=o,
                 learning=not args.no_learning,
                 variant=args.variant,
+                dither_deg=args.dither_deg,
                 width=args.width,
                 height=args.height,
             )

@@ -217,5 +217,7 @@ def test_short_end_to_end(tmp_path):
     assert saved["frames"]["occluded"] > 0
     assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
     assert m["runtime_s"] > 0
+    assert saved["dither"]["amplitude_deg"] == 10.0 and saved["dither"]["dithered_commands"] > 0
     # bad input: one-line error, exit 2
     assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
