@@ -407,6 +407,18 @@ class StampRoutine:
                 self.progress("waypoint", k)
         return state
 
+    def _descent_dither(self, body: DitheredBody, h: float, theta: np.ndarray) -> None:
+        """Dither for a descent command to a level `h` [m] above the paper: joint directions that keep the design
+        face height (the null space of ∂z_face/∂θ at θ [rad]) while the level is above `contact_level`, none from
+        there down (a dither in contact would smear the imprint)."""
+        if h <= self.config.contact_level + 1e-9:
+            body.scale = 0.0
+            return
+        eps = 1e-4
+        z = [self.ik.face_pose(theta + eps * e)[0][2] - self.ik.face_pose(theta - eps * e)[0][2] for e in np.eye(5)]
+        body.directions = np.linalg.svd(np.array(z)[None, :] / (2 * eps))[2][1:]  # (4, 5) orthonormal, ⟂ ∇z
+        body.scale = 1.0
+
     def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result):
         """One guarded feedback step from θ_cur = m.theta toward θ_ref; returns (outcome, state)."""
         s = dataclasses.replace(state, theta=m.theta)
@@ -462,7 +474,6 @@ class StampRoutine:
         # ---- descent: feedback every `descend_step` until contact
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
-        h0 = h
         prev_z, last_drop = None, 0.0
         at_level = self._holds = 0
         for k in range(c.descend_max_steps):
@@ -496,8 +507,8 @@ class StampRoutine:
             else:  # at the paper: aim one step below it until contact
                 h = -c.descend_step
             last_drop = h_prev - h
-            if isinstance(self.arm, DitheredBody):  # smaller excursions near the paper, none at it
-                self.arm.scale = float(np.clip(h / h0, 0.0, 1.0)) ** 2
+            if isinstance(self.arm, DitheredBody):
+                self._descent_dither(self.arm, h, theta_ref)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped

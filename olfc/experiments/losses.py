@@ -16,8 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.control.losses import LOSSES
-from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_learned, setup
+from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, make_learned, setup
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import run_graph
 
@@ -38,7 +37,7 @@ def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
     bfc = run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto)
     metrics: dict = {"experiment": "losses", "BFC": bfc.summary()}
     for loss in tqdm(LOSSES, desc="losses", disable=not progress):
-        arm, geo = make_arm(config.body_seed, config.seed)
+        arm, geo = make_body(config, theta_ref)
         lc = make_learned(
             config.variant,
             geo,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from olfc.body import JOINT_LIMITS_DEG
 from olfc.control import GeometricFeedback, TypeAController, TypeBController
 from olfc.control.base import FeedbackController
 from olfc.errors import ConfigError
@@ -161,16 +162,22 @@ class TargetExperiment(ExperimentBase):
     n_learn: int = field(default=10, metadata={"help": "learning episodes (random starts), paper: 10"})
     n_eval: int = field(default=5, metadata={"help": "evaluation starts, paper: 5"})
     n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode"})
+    dither_deg: float = field(
+        default=0.0,
+        metadata={"help": "dithered settling after every command, first amplitude [deg] (0 = off, the paper's)"},
+    )
 
     def __post_init__(self) -> None:
         parse_target_deg(self.target_deg)
+        if not 0.0 <= self.dither_deg <= 30.0:
+            raise ConfigError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
 
 @dataclass
 class Setup:
     """A fresh arm, its geometric model, θ_ref [rad], the starts [rad] and the protocols."""
 
-    arm: SimulatedArm
+    arm: SimulatedArm  # or a DitheredBody around one
     geo: GeometricModel
     theta_ref: np.ndarray
     eval_starts: np.ndarray
@@ -179,12 +186,22 @@ class Setup:
     learn_proto: ProtocolConfig
 
 
-def setup(config: TargetExperiment, n_trial_learn: int = 5) -> Setup:
-    """Arm, validated θ_ref and the seeded evaluation and learning starts (evaluation drawn first)."""
+def make_body(config: TargetExperiment, theta_ref: np.ndarray, **overrides) -> tuple[SimulatedArm, GeometricModel]:
+    """A fresh simulated arm (`SimArmConfig` overrides allowed) and its geometric model; with `config.dither_deg`
+    the arm is wrapped in a `DitheredBody` (Jacobian at θ_ref [rad])."""
+    from olfc.control.dither import DitherConfig, DitheredBody
     from olfc.experiments.common import make_arm
 
-    arm, geo = make_arm(config.body_seed, config.seed)
-    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
+    arm, geo = make_arm(config.body_seed, config.seed, **overrides)
+    if config.dither_deg > 0:
+        arm = DitheredBody(arm, geo, DitherConfig(amplitude=np.deg2rad(config.dither_deg)), theta_hint=theta_ref)
+    return arm, geo
+
+
+def setup(config: TargetExperiment, n_trial_learn: int = 5) -> Setup:
+    """Arm, validated θ_ref and the seeded evaluation and learning starts (evaluation drawn first)."""
+    theta_ref = validate_target(parse_target_deg(config.target_deg), np.deg2rad(JOINT_LIMITS_DEG))
+    arm, geo = make_body(config, theta_ref)
     rng = np.random.default_rng(config.seed)
     eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
     return Setup(

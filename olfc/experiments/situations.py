@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_learned, setup
+from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, make_learned, setup
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import run_graph
 
@@ -42,7 +41,7 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
     metrics["before"] = run_graph(
         arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="before"
     ).summary()
-    arm, geo = make_arm(config.body_seed, config.seed)
+    arm, geo = make_body(config, theta_ref)
     lc.learn(arm, theta_ref, learn_starts, geo.motor_lengths, learn_proto, progress)
     situations = {
         "learned": {},
@@ -50,12 +49,12 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
         "bent": {"torso_bend_deg": config.bend_deg},
     }
     for name, overrides in situations.items():
-        arm, geo_s = make_arm(config.body_seed, config.seed, **overrides)
+        arm, geo_s = make_body(config, theta_ref, **overrides)
         lc.controller.geo = geo_s  # same design, same offset: only the initial Δl_geo uses it
         metrics[name] = run_graph(
             arm, lc.controller, theta_ref, eval_starts, geo_s.motor_lengths, eval_proto, progress=progress, desc=name
         ).summary()
-        arm, geo_s = make_arm(config.body_seed, config.seed, **overrides)
+        arm, geo_s = make_body(config, theta_ref, **overrides)
         metrics[f"BFC_{name}"] = run_graph(
             arm,
             bfc_controller(geo_s),

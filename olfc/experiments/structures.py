@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from olfc.experiments.common import make_arm
 from olfc.experiments.olfc_common import (
     VARIANT_DESCRIPTIONS,
     VARIANTS,
     TargetExperiment,
     bfc_controller,
     first_below,
+    make_body,
     make_learned,
     setup,
 )
@@ -74,7 +74,7 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
         res: dict = {"description": VARIANT_DESCRIPTIONS[variant]}
         runs = [("clean", 0.0)] + ([("noise", config.noise_mm * 1e-3)] if config.with_noise else [])
         for label, noise in runs:
-            arm, geo = make_arm(config.body_seed, config.seed)
+            arm, geo = make_body(config, theta_ref)
             lc = make_learned(
                 variant, geo, cache, config.seed, noise_m=noise, progress=progress, pretrain=config.pretrain()
             )

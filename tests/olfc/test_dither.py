@@ -98,3 +98,15 @@ class _RecordingBody(LinearFakeBody):
         if self.fail_at is not None and len(self.sent) == self.fail_at:
             raise TensionLimitError("biceps", 900.0, 800.0, self.state())
         return super().command(length_ref, duration, settle)
+
+
+def test_experiments_use_a_dithered_body_only_when_asked():
+    from olfc.errors import ConfigError
+    from olfc.experiments.olfc_common import TargetExperiment, setup
+
+    su = setup(TargetExperiment(dither_deg=10.0))
+    assert isinstance(su.arm, DitheredBody) and np.isclose(np.rad2deg(su.arm.config.amplitude), 10.0)
+    np.testing.assert_allclose(su.arm.theta_hint, su.theta_ref)
+    assert not isinstance(setup(TargetExperiment()).arm, DitheredBody)
+    with pytest.raises(ConfigError, match="dither"):
+        TargetExperiment(dither_deg=-1.0)
