@@ -70,7 +70,7 @@ class EstimatorConfig:
     pose noise `pose_std` (m, rad); max disagreement with the muscle-length guess [rad]."""
 
     min_board_markers: int = 2
-    max_position_residual: float = 0.012
+    max_position_residual: float = 0.015
     max_rotation_residual: float = np.deg2rad(1.5)
     pose_std: tuple[float, ...] = (0.002, 0.002, 0.002, np.deg2rad(0.5), np.deg2rad(0.5), np.deg2rad(0.5))
     max_joint_std: float = np.deg2rad(2.0)

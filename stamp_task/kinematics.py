@@ -40,7 +40,7 @@ class IKConfig:
     damping: float = 1e-3
     step_tol: float = 1e-7
     max_iterations: int = 200
-    position_tol: float = 0.01
+    position_tol: float = 0.015
     rotation_tol: float = np.deg2rad(3.0)
 
 
