@@ -9,6 +9,10 @@ re-estimate. A step whose frame gives no valid estimate issues no command (hold)
 model underestimates wrapped paths). An outer Cartesian loop moves the IK target by the error between
 x_ref and the stamp face position measured by vision (hand board + the stamp's design offset).
 
+With a `DitheredBody` as the arm (olfc.control.dither), every settled command ends with a decaying dither that
+erases the joint-friction history; in the descent it keeps to joint directions that hold the design face height
+and stops from `contact_level` down, and it is off in the press and when relaxing after an abort.
+
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
 the paper, a stall (a 10 mm descent step that moved the face less than `stall_fraction` of it) or a
 tension rise. In contact the feedback stops: the press is a fixed length offset (IK of x_place
@@ -394,6 +398,8 @@ class StampRoutine:
     def _abort(self, result: RoutineResult, state: BodyState, reason: str) -> RoutineResult:
         """Relax the arm (lengthen every muscle until no tension is high) and record why."""
         result.aborted, result.abort_reason = True, reason
+        if isinstance(self.arm, DitheredBody):  # relax with plain commands: no swings on the way out
+            self.arm.enabled = False
         self._relieve(dataclasses.replace(state))
         return result
 

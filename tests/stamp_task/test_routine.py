@@ -221,3 +221,42 @@ def test_short_end_to_end(tmp_path):
     # bad input: one-line error, exit 2
     assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
+
+
+def test_descent_dither_keeps_the_face_height_and_stops_near_the_paper(scene_arm):
+    from olfc.control.dither import DitherConfig, DitheredBody
+
+    class _SpyDither(DitheredBody):
+        """Logs (enabled, scale, directions) of every settled command."""
+
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            self.log = []
+
+        def command(self, length_ref, duration=3.0, settle=True):
+            if settle:
+                self.log.append((self.enabled, self.scale, self.directions.copy()))
+            return super().command(length_ref, duration, settle)
+
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    body = _SpyDither(counter, geo, DitherConfig(cycles=2))
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _ScriptedSource(ik, counter, hidden=lambda i: False)
+    cfg = RoutineConfig(approach_steps=2, descend_max_steps=7, rock_cycles=0)
+    routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
+    result = routine.run()
+    assert not result.aborted
+    height_keeping = [d for on, sc, d in body.log if on and sc > 0 and d.shape == (4, 5)]
+    assert height_keeping, "descent commands above the contact level are dithered in the height null space"
+    for d in height_keeping:
+        np.testing.assert_allclose(d @ d.T, np.eye(4), atol=1e-9)  # orthonormal directions
+        theta = routine.theta_ref
+        grad = np.array(
+            [ik.face_pose(theta + 1e-4 * e)[0][2] - ik.face_pose(theta - 1e-4 * e)[0][2] for e in np.eye(5)]
+        )
+        assert np.abs(d @ (grad / np.linalg.norm(grad))).max() < 0.2  # ⟂ ∇z (taken at θ_place, near the poses used)
+    assert any(on and sc == 0.0 for on, sc, _ in body.log)  # from the contact level down: no dither
+    assert any(not on for on, _, _ in body.log)  # press: off
+    assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
