@@ -67,6 +67,8 @@ class RoutineConfig:
     """Routine settings (SI: m, rad, N, s).
 
     approach_steps / approach_tol: step limit and tolerance on ‖x_ref − x_cur‖ (vision) of the approach;
+    near_gain: approach steps taken with the vision error below `near_error` send this fraction of the
+    controller's Δl (the vision face position is off by 1–6 mm, so full steps there overshoot);
     descend_step: height decrement per descent step; descend_max_steps; contact_margin: contact when the
     measured face is this close to the paper while the commanded level is at most `contact_level` above it
     (a lower vision height reading further up is a bad board pose, not contact); stall_fraction: contact when
@@ -83,6 +85,8 @@ class RoutineConfig:
 
     approach_steps: int = 15
     approach_tol: float = 0.003
+    near_error: float = 0.01
+    near_gain: float = 0.5
     descend_step: float = 0.01
     descend_max_steps: int = 16
     level_tol: float = 0.004
@@ -110,6 +114,8 @@ class RoutineConfig:
             raise OlfcError(
                 f"step limits must be >= 1, got approach {self.approach_steps}, descend {self.descend_max_steps}"
             )
+        if not 0 < self.near_gain <= 1:
+            raise OlfcError(f"near_gain must be within (0, 1], got {self.near_gain}")
         if not self.descend_step > 0 or not self.press_depth >= 0:
             raise OlfcError(
                 f"descend_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, {self.press_depth}"
@@ -425,10 +431,11 @@ class StampRoutine:
         body.directions = np.linalg.svd(np.array(z)[None, :] / (2 * eps))[2][1:]  # (4, 5) orthonormal, ⟂ ∇z
         body.scale = 1.0
 
-    def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result):
-        """One guarded feedback step from θ_cur = m.theta toward θ_ref; returns (outcome, state)."""
+    def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, gain: float = 1.0):
+        """One guarded feedback step from θ_cur = m.theta toward θ_ref (the controller's Δl times `gain`);
+        returns (outcome, state)."""
         s = dataclasses.replace(state, theta=m.theta)
-        delta = self.controller.delta_length(s, theta_ref)
+        delta = gain * self.controller.delta_length(s, theta_ref)
         out, new_state = self._execute(state, delta, result)
         return out, new_state
 
@@ -471,7 +478,8 @@ class StampRoutine:
             self._outer(m, x_ref, theta_ref, horizontal=False)
             theta_ref = self._solve(x_ref, theta_ref)
             theta_before, tension_before, l_before = m.theta, state.tension, state.length_ref
-            out, state = self.feedback_step(state, theta_ref, m, result)
+            near = rec.error_vision is not None and rec.error_vision < c.near_error
+            out, state = self.feedback_step(state, theta_ref, m, result, gain=c.near_gain if near else 1.0)
             rec.stopped = out.stopped
             m = self.source.measure(state)
             if self.learner is not None and not out.stopped and m.theta is not None:

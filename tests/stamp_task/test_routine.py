@@ -260,3 +260,40 @@ def test_descent_dither_keeps_the_face_height_and_stops_near_the_paper(scene_arm
     assert any(on and sc == 0.0 for on, sc, _ in body.log)  # from the contact level down: no dither
     assert any(not on for on, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
+
+
+@pytest.mark.parametrize(("offset_mm", "gain"), [(5.0, 0.5), (20.0, 1.0)])
+def test_approach_takes_half_steps_near_the_target(scene_arm, offset_mm, gain):
+    """Within `near_error` (vision) of x_ref the approach sends `near_gain` × the controller's Δl, beyond it all."""
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+
+    class _FixedView:
+        def __init__(self, x_face):
+            self.x_face = x_face
+
+        def measure(self, state):
+            return Measurement(np.deg2rad([50.0, -5.0, -25.0, -120.0, 30.0]), "", self.x_face)
+
+    class _Recorder(_StepController):
+        first = None
+
+        def delta_length(self, state, theta_ref):
+            d = super().delta_length(state, theta_ref)
+            self.first = d if self.first is None else self.first
+            return d
+
+    class _FirstCommand(_CountingArm):
+        def command(self, length_ref, duration=3.0, settle=True):
+            if self.commands == 0:
+                self.first = np.asarray(length_ref) - self._arm.state().length_ref
+            return super().command(length_ref, duration, settle)
+
+    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    ctrl, body = _Recorder(geo), _FirstCommand(arm)
+    source = _FixedView(t.x_ref + np.array([offset_mm * 1e-3, 0.0, 0.0]))
+    cfg = RoutineConfig(approach_steps=1, descend_max_steps=1, rock_cycles=0, relief_tension=1e9)
+    _routine(body, geo, scene_cfg, source, ctrl, cfg).run(waypoints=False)
+    np.testing.assert_allclose(body.first, gain * ctrl.first, atol=1e-12)
+    with pytest.raises(OlfcError, match="near_gain"):
+        RoutineConfig(near_gain=0.0)
