@@ -287,6 +287,7 @@ class StampRoutine:
         self.targets, self.x_place_true = targets, np.asarray(x_place_true, float)
         self.config = config or RoutineConfig()
         self.learner, self.on_frame, self.progress = learner, on_frame, progress
+        self.dither = arm if isinstance(arm, DitheredBody) else None  #: the arm's dithered settling, if any
         self.guard = SafetyGuard(self.config.c_length)
         self.T_body_world = invert(_T_world_body(arm.model, arm.data))
         self.face_site = arm.model.site("stamp_face").id
@@ -404,8 +405,8 @@ class StampRoutine:
     def _abort(self, result: RoutineResult, state: BodyState, reason: str) -> RoutineResult:
         """Relax the arm (lengthen every muscle until no tension is high) and record why."""
         result.aborted, result.abort_reason = True, reason
-        if isinstance(self.arm, DitheredBody):  # relax with plain commands: no swings on the way out
-            self.arm.enabled = False
+        if self.dither is not None:  # relax with plain commands: no swings on the way out
+            self.dither.enabled = False
         self._relieve(dataclasses.replace(state))
         return result
 
@@ -419,25 +420,22 @@ class StampRoutine:
                 self.progress("waypoint", k)
         return state
 
-    def _descent_dither(self, body: DitheredBody, h: float, theta: np.ndarray) -> None:
+    def _descent_dither(self, dither: DitheredBody, h: float, theta: np.ndarray) -> None:
         """Dither for a descent command to a level `h` [m] above the paper: joint directions that keep the design
         face height (the null space of ∂z_face/∂θ at θ [rad]) while the level is above `contact_level`, none from
         there down (a dither in contact would smear the imprint)."""
         if h <= self.config.contact_level + 1e-9:
-            body.scale = 0.0
+            dither.scale = 0.0
             return
-        eps = 1e-4
-        z = [self.ik.face_pose(theta + eps * e)[0][2] - self.ik.face_pose(theta - eps * e)[0][2] for e in np.eye(5)]
-        body.directions = np.linalg.svd(np.array(z)[None, :] / (2 * eps))[2][1:]  # (4, 5) orthonormal, ⟂ ∇z
-        body.scale = 1.0
+        dz = self.ik.face_jacobian(theta)[2]
+        dither.directions = np.linalg.svd(dz[None, :])[2][1:]  # (4, 5) orthonormal, ⟂ ∇z
+        dither.scale = 1.0
 
     def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, gain: float = 1.0):
         """One guarded feedback step from θ_cur = m.theta toward θ_ref (the controller's Δl times `gain`);
         returns (outcome, state)."""
         s = dataclasses.replace(state, theta=m.theta)
-        delta = gain * self.controller.delta_length(s, theta_ref)
-        out, new_state = self._execute(state, delta, result)
-        return out, new_state
+        return self._execute(state, gain * self.controller.delta_length(s, theta_ref), result)
 
     def run(self, state: BodyState | None = None, waypoints: bool = True) -> RoutineResult:
         """The whole routine; returns the record (never raises on tension stops or lost frames)."""
@@ -446,16 +444,15 @@ class StampRoutine:
         self._holds = 0  # consecutive frames without a valid estimate (per phase)
         self._valid_lengths: np.ndarray | None = None
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
-        dither = self.arm if isinstance(self.arm, DitheredBody) else None
-        if dither is not None:
-            dither.enabled, dither.scale, dither.theta_hint = True, 1.0, self.theta_ref
+        if self.dither is not None:
+            self.dither.reset(theta_hint=self.theta_ref)
         try:
             return self._run(state or self.arm.state(), waypoints, result)
         except _Abort as a:
             return self._abort(result, a.state, a.reason)
         finally:
-            if dither is not None:
-                dither.enabled, dither.scale, dither.directions = True, 1.0, np.eye(5)
+            if self.dither is not None:
+                self.dither.reset()
 
     def _run(self, state: BodyState, waypoints: bool, result: RoutineResult) -> RoutineResult:
         c = self.config
@@ -521,8 +518,8 @@ class StampRoutine:
             else:  # at the paper: aim one step below it until contact
                 h = -c.descend_step
             last_drop = h_prev - h
-            if isinstance(self.arm, DitheredBody):
-                self._descent_dither(self.arm, h, theta_ref)
+            if self.dither is not None:
+                self._descent_dither(self.dither, h, theta_ref)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped
@@ -532,8 +529,8 @@ class StampRoutine:
         result.outer_correction = self.shift.copy()
         result.tilt_correction = self.tilt.copy()
         # ---- press and rocking: fixed length offsets, feedback frozen; sample the imprint at rest
-        if isinstance(self.arm, DitheredBody):  # a dither in contact would slide the stamp over the paper
-            self.arm.enabled = False
+        if self.dither is not None:  # a dither in contact would slide the stamp over the paper
+            self.dither.enabled = False
         l_contact = state.length_ref.copy()
         theta_surface = self._solve(self.targets.x_place, theta_ref)
         l_surface = self.geo.motor_lengths(theta_surface)

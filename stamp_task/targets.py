@@ -123,18 +123,26 @@ class StampIK:
         Ry = pin.utils.rotate("y", ry)
         return Ry @ Rx @ np.array([0.0, 0.0, 1.0])
 
-    def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
+    def _face_and_jacobians(self, theta: np.ndarray):
+        """Face centre p [m] (3,), stamp axis a (3,) and their Jacobians ∂p/∂θ [m/rad], ∂a/∂θ [1/rad] (3, 5)."""
         kin = self.kin
         pin.computeJointJacobians(kin.model, kin.data, theta)
         pin.updateFramePlacements(kin.model, kin.data)
         M = kin.data.oMf[kin.frame_id]
         J = pin.getFrameJacobian(kin.model, kin.data, kin.frame_id, pin.LOCAL_WORLD_ALIGNED)
         r_face = M.rotation @ self.face
-        p = M.translation + r_face
         a = M.rotation[:, 0]
         Jv, Jw = J[:3], J[3:]
         Jp = Jv - pin.skew(r_face) @ Jw  # d(p) = v + ω × r
         Ja = -pin.skew(a) @ Jw  # d(a) = ω × a
+        return M.translation + r_face, a, Jp, Ja
+
+    def face_jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """∂(face centre)/∂θ [m/rad] (3, 5) in the body frame at θ [rad]."""
+        return self._face_and_jacobians(np.asarray(theta, float))[2]
+
+    def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
+        p, a, Jp, Ja = self._face_and_jacobians(theta)
         # Axis constraint: the two components of a orthogonal to the desired axis.
         B = _orthonormal_complement(axis)
         e = np.concatenate([p - x_target, B.T @ a])

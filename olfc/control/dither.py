@@ -67,9 +67,7 @@ class DitheredBody:
         self.body, self.geo = body, geo
         self.config = config or DitherConfig()
         self.theta_hint = np.zeros(5) if theta_hint is None else np.asarray(theta_hint, float)
-        self.enabled = True
-        self.scale = 1.0
-        self.directions = np.eye(5)
+        self.reset()
         self.dithers = 0  #: settled commands that were dithered
         self.dither_stops = 0  #: dithers ended early by the tension limit
 
@@ -79,6 +77,12 @@ class DitheredBody:
             f"DitheredBody({self.body!r}, amplitude_deg={np.rad2deg(c.amplitude):.1f}, cycles={c.cycles}, "
             f"decay={c.decay}, enabled={self.enabled}, scale={self.scale})"
         )
+
+    def reset(self, theta_hint: np.ndarray | None = None) -> None:
+        """Back to the full pattern: enabled, scale 1, every joint direction; optionally a new `theta_hint` [rad]."""
+        self.enabled, self.scale, self.directions = True, 1.0, np.eye(5)
+        if theta_hint is not None:
+            self.theta_hint = np.asarray(theta_hint, float)
 
     def __getattr__(self, name: str):
         return getattr(self.body, name)

@@ -252,11 +252,8 @@ def test_descent_dither_keeps_the_face_height_and_stops_near_the_paper(scene_arm
     assert height_keeping, "descent commands above the contact level are dithered in the height null space"
     for d in height_keeping:
         np.testing.assert_allclose(d @ d.T, np.eye(4), atol=1e-9)  # orthonormal directions
-        theta = routine.theta_ref
-        grad = np.array(
-            [ik.face_pose(theta + 1e-4 * e)[0][2] - ik.face_pose(theta - 1e-4 * e)[0][2] for e in np.eye(5)]
-        )
-        assert np.abs(d @ (grad / np.linalg.norm(grad))).max() < 0.2  # ⟂ ∇z (taken at θ_place, near the poses used)
+        grad = ik.face_jacobian(routine.theta_ref)[2]
+        assert np.abs(d @ (grad / np.linalg.norm(grad))).max() < 0.2  # ⟂ ∇z (taken at θ_ref, near the poses used)
     assert any(on and sc == 0.0 for on, sc, _ in body.log)  # from the contact level down: no dither
     assert any(not on for on, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
@@ -297,3 +294,10 @@ def test_approach_takes_half_steps_near_the_target(scene_arm, offset_mm, gain):
     np.testing.assert_allclose(body.first, gain * ctrl.first, atol=1e-12)
     with pytest.raises(OlfcError, match="near_gain"):
         RoutineConfig(near_gain=0.0)
+
+
+def test_face_jacobian_matches_finite_differences():
+    ik = StampIK(SceneConfig().stamp_face_center_hand)
+    theta = np.deg2rad([40.0, -5.0, -30.0, -110.0, 35.0])
+    fd = np.array([(ik.face_pose(theta + 1e-6 * e)[0] - ik.face_pose(theta - 1e-6 * e)[0]) / 2e-6 for e in np.eye(5)]).T
+    np.testing.assert_allclose(ik.face_jacobian(theta), fd, atol=1e-7)
