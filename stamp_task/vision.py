@@ -224,9 +224,15 @@ class MarkerTracker:
         code = getattr(cv2.aruco, calibration.markers.dictionary, None)
         if not isinstance(code, int):
             raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
-        params = cv2.aruco.DetectorParameters()
-        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-        self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params)
+        # Two detectors: AprilTag edge-fit corner refinement first (on the 1280x960 renders of the ~75 px hand
+        # board: board positions 1.3 mm median / 3.0 mm max off, SUBPIX 3.4 / 6.6 mm; 18 ms instead of 3 ms),
+        # then SUBPIX for the markers it missed (it drops about one in five obliquely seen boards).
+        self._detectors = []
+        for method in (cv2.aruco.CORNER_REFINE_APRILTAG, cv2.aruco.CORNER_REFINE_SUBPIX):
+            params = cv2.aruco.DetectorParameters()
+            params.cornerRefinementMethod = method
+            self._detectors.append(cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params))
+        self._expected_ids = {calibration.markers.desk_marker_id, *calibration.markers.hand_board.ids}
         self.T_camera_board_prev: np.ndarray | None = None
 
     def __repr__(self) -> str:
@@ -247,12 +253,14 @@ class MarkerTracker:
                 f"image of shape {img.shape} does not match the calibrated {cam.width}x{cam.height} camera"
             )
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
-        corners, ids, _ = self._detector.detectMarkers(gray)
-        if ids is None or len(ids) == 0:
-            return {}
         out: dict[int, np.ndarray] = {}
-        for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
-            out.setdefault(int(i), np.asarray(c, float).reshape(4, 2))  # a duplicated id keeps the first
+        for detector in self._detectors:
+            corners, ids, _ = detector.detectMarkers(gray)
+            if ids is not None:
+                for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
+                    out.setdefault(int(i), np.asarray(c, float).reshape(4, 2))  # first detector / duplicate wins
+            if self._expected_ids <= out.keys():
+                break
         return out
 
     def observe(self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None) -> FrameObservation:

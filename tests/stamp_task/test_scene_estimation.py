@@ -70,3 +70,34 @@ def test_hidden_board_is_not_observed():
     est = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits).estimate(image, state)
     assert not est.frame.board.observed and est.theta is None and not est.valid
     assert "not observed" in est.reason
+
+
+def test_board_position_precise_near_the_approach_pose():
+    """Around the stamp approach pose (±6° per joint, 6 postures, 1280x960, true calibration) the hand-board
+    position is within 2.5 mm of the truth in the median (AprilTag corner refinement; SUBPIX alone gave 3.4 mm
+    median, 6.6 mm max on such postures) and no observed board is more than 4.5 mm off."""
+    cfg = SceneConfig()
+    arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    board = HandBoardSpec(cfg.hand_board_ids, cfg.hand_marker_size, tuple(map(tuple, cfg.hand_marker_centers)))
+    cal = Calibration(
+        true_intrinsics(arm.model, cfg.width, cfg.height),
+        true_T_body_camera(arm.model, arm.data),
+        MarkerSpec(cfg.dictionary, cfg.desk_marker_id, cfg.desk_marker_size, board),
+        cfg.T_hand_board,
+    )
+    camera = SceneCamera(arm.model, CAMERA_NAME, cfg.width, cfg.height)
+    tracker = MarkerTracker(cal)
+    rng = np.random.default_rng(1)
+    approach = np.deg2rad([41.9, -5.1, -29.5, -110.1, 37.9])
+    errors = []
+    for _ in range(6):
+        command_posture(arm, geo, approach + np.deg2rad(rng.uniform(-6.0, 6.0, 5)))
+        tracker.T_camera_board_prev = None
+        frame = tracker.observe(camera.render(arm.data))
+        if frame.board.observed:
+            T_true = invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data)
+            errors.append(transform_errors(frame.board.T_camera_board, T_true)[0])
+    camera.close()
+    assert len(errors) >= 5
+    assert np.median(errors) < 0.0025 and max(errors) < 0.0045, np.round(np.array(errors) * 1e3, 2)
