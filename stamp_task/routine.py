@@ -420,15 +420,15 @@ class StampRoutine:
                 self.progress("waypoint", k)
         return state
 
-    def _descent_dither(self, dither: DitheredBody, h: float, theta: np.ndarray) -> None:
-        """Dither for a descent command to a level `h` [m] above the paper: joint directions that keep the design
-        face height (the null space of ∂z_face/∂θ at θ [rad]) while the level is above `contact_level`, none from
-        there down (a dither in contact would smear the imprint)."""
+    def _descent_dither(self, dither: DitheredBody, h: float) -> None:
+        """Dither for a descent command to a level `h` [m] above the paper: every joint, as in the approach,
+        while the level is above `contact_level`; none from there down (a dither in contact would smear the
+        imprint). (A dither kept to the null space of ∂z_face/∂θ, to hold the face height, made the first
+        10 mm level land 10–40 mm off; every joint: 1–8 mm.)"""
         if h <= self.config.contact_level + 1e-9:
             dither.scale = 0.0
             return
-        dz = self.ik.face_jacobian(theta)[2]
-        dither.directions = np.linalg.svd(dz[None, :])[2][1:]  # (4, 5) orthonormal, ⟂ ∇z
+        dither.directions = np.eye(5)
         dither.scale = 1.0
 
     def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, gain: float = 1.0):
@@ -519,7 +519,7 @@ class StampRoutine:
                 h = -c.descend_step
             last_drop = h_prev - h
             if self.dither is not None:
-                self._descent_dither(self.dither, h, theta_ref)
+                self._descent_dither(self.dither, h)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped

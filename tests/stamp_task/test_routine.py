@@ -11,7 +11,7 @@ from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
 from stamp_task.imprint import ImprintRecorder
-from stamp_task.routine import JointSensorSource, Measurement, RoutineConfig, StampRoutine
+from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, Measurement, RoutineConfig, StampRoutine
 from stamp_task.scene import SceneConfig, StampScene
 from stamp_task.targets import StampIK, UnreachableTargetError, stamp_targets
 
@@ -223,7 +223,7 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
 
 
-def test_descent_dither_keeps_the_face_height_and_stops_near_the_paper(scene_arm):
+def test_descent_dither_moves_every_joint_and_stops_near_the_paper(scene_arm):
     from olfc.control.dither import DitherConfig, DitheredBody
 
     class _SpyDither(DitheredBody):
@@ -248,12 +248,11 @@ def test_descent_dither_keeps_the_face_height_and_stops_near_the_paper(scene_arm
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted
-    height_keeping = [d for on, sc, d in body.log if on and sc > 0 and d.shape == (4, 5)]
-    assert height_keeping, "descent commands above the contact level are dithered in the height null space"
-    for d in height_keeping:
-        np.testing.assert_allclose(d @ d.T, np.eye(4), atol=1e-9)  # orthonormal directions
-        grad = ik.face_jacobian(routine.theta_ref)[2]
-        assert np.abs(d @ (grad / np.linalg.norm(grad))).max() < 0.2  # ⟂ ∇z (taken at θ_ref, near the poses used)
+    dithered = sum(1 for on, sc, _ in body.log if on and sc > 0)
+    approach_cmds = sum(1 for r in result.steps if r.phase == "approach" and r.commanded)
+    # 5 waypoints + the approach commands, then at least the 40, 30 and 20 mm levels of the descent
+    assert dithered >= len(WAYPOINTS_DEG) + approach_cmds + 3, (dithered, approach_cmds)
+    assert all(np.array_equal(d, np.eye(5)) for on, sc, d in body.log if on and sc > 0)  # every joint
     assert any(on and sc == 0.0 for on, sc, _ in body.log)  # from the contact level down: no dither
     assert any(not on for on, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
