@@ -10,8 +10,8 @@ model underestimates wrapped paths). An outer Cartesian loop moves the IK target
 x_ref and the stamp face position measured by vision (hand board + the stamp's design offset).
 
 With a `DitheredBody` as the arm (olfc.control.dither), every settled command ends with a decaying dither that
-erases the joint-friction history; in the descent it keeps to joint directions that hold the design face height
-and stops from `contact_level` down, and it is off in the press and when relaxing after an abort.
+erases the joint-friction history; in the descent it stops from `contact_level` down, and it is off in the press
+and when relaxing after an abort.
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
 the paper, a stall (a 10 mm descent step that moved the face less than `stall_fraction` of it) or a
