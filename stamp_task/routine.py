@@ -10,8 +10,10 @@ model underestimates wrapped paths). An outer Cartesian loop moves the IK target
 x_ref and the stamp face position measured by vision (hand board + the stamp's design offset).
 
 With a `DitheredBody` as the arm (olfc.control.dither), every settled command ends with a decaying dither that
-erases the joint-friction history; in the descent it stops from `contact_level` down, and it is off in the press
-and when relaxing after an abort.
+erases the joint-friction history. In the descent it moves every joint, as in the approach (a dither kept to the
+null space of ∂z_face/∂θ, to hold the face height, made the first 10 mm level land 6–35 mm off), and it stops
+from `contact_level` down: a dither in contact would smear the imprint. It is off in the press and when relaxing
+after an abort.
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
 the paper, a stall (a 10 mm descent step that moved the face less than `stall_fraction` of it) or a
@@ -68,7 +70,7 @@ class RoutineConfig:
 
     approach_steps / approach_tol: step limit and tolerance on ‖x_ref − x_cur‖ (vision) of the approach;
     near_gain: approach steps taken with the vision error below `near_error` send this fraction of the
-    controller's Δl (the vision face position is off by 1–6 mm, so full steps there overshoot);
+    controller's Δl (against overshoot where the vision error is comparable to the step);
     descend_step: height decrement per descent step; descend_max_steps; contact_margin: contact when the
     measured face is this close to the paper while the commanded level is at most `contact_level` above it
     (a lower vision height reading further up is a bad board pose, not contact); stall_fraction: contact when
@@ -420,17 +422,6 @@ class StampRoutine:
                 self.progress("waypoint", k)
         return state
 
-    def _descent_dither(self, dither: DitheredBody, h: float) -> None:
-        """Dither for a descent command to a level `h` [m] above the paper: every joint, as in the approach,
-        while the level is above `contact_level`; none from there down (a dither in contact would smear the
-        imprint). (A dither kept to the null space of ∂z_face/∂θ, to hold the face height, made the first
-        10 mm level land 10–40 mm off; every joint: 1–8 mm.)"""
-        if h <= self.config.contact_level + 1e-9:
-            dither.scale = 0.0
-            return
-        dither.directions = np.eye(5)
-        dither.scale = 1.0
-
     def feedback_step(self, state: BodyState, theta_ref: np.ndarray, m: Measurement, result, gain: float = 1.0):
         """One guarded feedback step from θ_cur = m.theta toward θ_ref (the controller's Δl times `gain`);
         returns (outcome, state)."""
@@ -518,8 +509,8 @@ class StampRoutine:
             else:  # at the paper: aim one step below it until contact
                 h = -c.descend_step
             last_drop = h_prev - h
-            if self.dither is not None:
-                self._descent_dither(self.dither, h)
+            if self.dither is not None:  # every joint above `contact_level`, none from there down (see module doc)
+                self.dither.scale = 0.0 if h <= c.contact_level + 1e-9 else 1.0
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped

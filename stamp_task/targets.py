@@ -137,10 +137,6 @@ class StampIK:
         Ja = -pin.skew(a) @ Jw  # d(a) = ω × a
         return M.translation + r_face, a, Jp, Ja
 
-    def face_jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """∂(face centre)/∂θ [m/rad] (3, 5) in the body frame at θ [rad]."""
-        return self._face_and_jacobians(np.asarray(theta, float))[2]
-
     def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
         p, a, Jp, Ja = self._face_and_jacobians(theta)
         # Axis constraint: the two components of a orthogonal to the desired axis.

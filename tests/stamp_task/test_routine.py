@@ -299,4 +299,4 @@ def test_face_jacobian_matches_finite_differences():
     ik = StampIK(SceneConfig().stamp_face_center_hand)
     theta = np.deg2rad([40.0, -5.0, -30.0, -110.0, 35.0])
     fd = np.array([(ik.face_pose(theta + 1e-6 * e)[0] - ik.face_pose(theta - 1e-6 * e)[0]) / 2e-6 for e in np.eye(5)]).T
-    np.testing.assert_allclose(ik.face_jacobian(theta), fd, atol=1e-7)
+    np.testing.assert_allclose(ik._face_and_jacobians(theta)[2], fd, atol=1e-7)  # ∂p/∂θ of the IK residual

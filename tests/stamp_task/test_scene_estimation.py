@@ -18,17 +18,22 @@ W, H = 640, 480
 THETA = np.deg2rad([30.0, -20.0, 10.0, -90.0, 30.0])
 
 
-def _setup(show_board: bool, width: int = W, height: int = H):
-    cfg = SceneConfig(width=width, height=height, show_hand_board=show_board)
-    arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
-    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+def _true_calibration(arm, cfg: SceneConfig) -> Calibration:
+    """The scene's exact calibration (ideal intrinsics at cfg's render size, true camera pose, design board)."""
     board = HandBoardSpec(cfg.hand_board_ids, cfg.hand_marker_size, tuple(map(tuple, cfg.hand_marker_centers)))
-    cal = Calibration(
-        true_intrinsics(arm.model, width, height),
+    return Calibration(
+        true_intrinsics(arm.model, cfg.width, cfg.height),
         true_T_body_camera(arm.model, arm.data),
         MarkerSpec(cfg.dictionary, cfg.desk_marker_id, cfg.desk_marker_size, board),
         cfg.T_hand_board,
     )
+
+
+def _setup(show_board: bool, width: int = W, height: int = H):
+    cfg = SceneConfig(width=width, height=height, show_hand_board=show_board)
+    arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    cal = _true_calibration(arm, cfg)
     state = command_posture(arm, geo, THETA)
     camera = SceneCamera(arm.model, CAMERA_NAME, width, height)
     image = camera.render(arm.data)
@@ -79,13 +84,7 @@ def test_board_position_precise_near_the_approach_pose():
     cfg = SceneConfig()
     arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
-    board = HandBoardSpec(cfg.hand_board_ids, cfg.hand_marker_size, tuple(map(tuple, cfg.hand_marker_centers)))
-    cal = Calibration(
-        true_intrinsics(arm.model, cfg.width, cfg.height),
-        true_T_body_camera(arm.model, arm.data),
-        MarkerSpec(cfg.dictionary, cfg.desk_marker_id, cfg.desk_marker_size, board),
-        cfg.T_hand_board,
-    )
+    cal = _true_calibration(arm, cfg)
     camera = SceneCamera(arm.model, CAMERA_NAME, cfg.width, cfg.height)
     tracker = MarkerTracker(cal)
     rng = np.random.default_rng(1)
