@@ -3,6 +3,11 @@
 The stamp face is a grid of small spheres (`stamp_face_*` geoms); a sphere "touched" the paper when it had
 a contact with the `paper` geom with a positive normal force in any sample. Samples are taken at rest
 after each press command. Positions are in the body (torso) frame [m], forces in N.
+
+Stray marks: a real stamp inks the paper wherever its face touches it, not only in the press. With
+`watch()` the recorder also checks every simulation tick before the press (a tick observer of the simulated
+arm) and keeps the face–paper contacts it finds there: `StrayMarks` (contact time, farthest point from
+x_place, peak force, and how much of it happened during a dithered command).
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import numpy as np
 
 from olfc.errors import OlfcError
 
-__all__ = ["ImprintRecorder", "ImprintResult", "ImprintSample"]
+__all__ = ["ImprintRecorder", "ImprintResult", "ImprintSample", "StrayMarks"]
 
 
 @dataclass(frozen=True)
@@ -28,10 +33,30 @@ class ImprintSample:
 
 
 @dataclass(frozen=True)
+class StrayMarks:
+    """Face–paper contacts before the press (ground truth): contact time [s] in all and during dithered commands,
+    farthest contact point from x_place (horizontal) [m] (None without contact), peak total normal force [N]."""
+
+    contact_s: float
+    dither_contact_s: float
+    max_distance: float | None
+    peak_force: float
+
+    def to_metrics(self) -> dict:
+        return {
+            "contact_s": self.contact_s,
+            "dither_contact_s": self.dither_contact_s,
+            "max_distance_mm": None if self.max_distance is None else self.max_distance * 1e3,
+            "peak_force_N": self.peak_force,
+        }
+
+
+@dataclass(frozen=True)
 class ImprintResult:
     """Imprint summary. Centre: mean xy of the touched spheres' contact points [m] (3,) (z: paper);
     `center_error` [m] horizontal distance from x_place; forces [N] over samples with contact; coverage:
-    touched spheres / all face spheres; `touched` mask (n_spheres,); `face_xy` [m] contact xy per sphere."""
+    touched spheres / all face spheres; `touched` mask (n_spheres,); `face_xy` [m] contact xy per sphere;
+    `stray`: the contacts before the press (None if they were not watched)."""
 
     center: np.ndarray | None
     center_error: float | None
@@ -44,6 +69,7 @@ class ImprintResult:
     face_xy: np.ndarray
     samples: int
     samples_in_contact: int
+    stray: StrayMarks | None = None
 
     def to_metrics(self) -> dict:
         """JSON-ready dict in mm / N."""
@@ -62,6 +88,7 @@ class ImprintResult:
             "face_spheres": int(self.touched.size),
             "samples": self.samples,
             "samples_in_contact": self.samples_in_contact,
+            "stray_marks": None if self.stray is None else self.stray.to_metrics(),
         }
 
 
@@ -86,6 +113,76 @@ class ImprintRecorder:
             raise OlfcError("the model has no stamp_face_* geoms: is the stamp scene built in?")
         self.paper_id = self.model.geom("paper").id
         self._index = {int(g): k for k, g in enumerate(self.sphere_ids)}
+        self._paper_top = float(self.data.geom_xpos[self.paper_id][2] + self.model.geom_size[self.paper_id][2])
+        self._face_site = self.model.site("stamp_face").id
+        self._watching: tuple | None = None  # (arm, is_dithering callable) while watching
+        self._last_time = 0.0
+        self._stray_s = self._stray_dither_s = 0.0
+        self._stray_max_xy: np.ndarray | None = None
+        self._stray_max_dist = -1.0
+        self._stray_peak = 0.0
+        self.x_place: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ stray marks (before the press)
+    def watch(self, arm, x_place: np.ndarray, dithering=lambda: False) -> None:
+        """Check every tick of `arm` (a SimulatedArm, or a wrapper forwarding `tick_observers`) for face–paper
+        contact until `unwatch()`; distances from the true `x_place` [m]; `dithering()` says whether a dithered
+        command is running."""
+        if self._watching is None and hasattr(arm, "tick_observers"):
+            self.x_place = np.asarray(x_place, float)
+            self._watching = (arm, dithering)
+            self._last_time = float(self.data.time)
+            arm.tick_observers.append(self._observe_tick)
+
+    def unwatch(self) -> None:
+        if self._watching is not None:
+            arm = self._watching[0]
+            if self._observe_tick in arm.tick_observers:
+                arm.tick_observers.remove(self._observe_tick)
+            self._watching = None
+
+    def _observe_tick(self) -> None:
+        now = float(self.data.time)
+        dt, self._last_time = now - self._last_time, now
+        if self.data.site_xpos[self._face_site][2] - self._paper_top > 0.04:  # face far above: no contact possible
+            return
+        force = self._contact_force_and_points()
+        if force is None:
+            return
+        total, points = force
+        self._stray_s += dt
+        if self._watching is not None and self._watching[1]():
+            self._stray_dither_s += dt
+        self._stray_peak = max(self._stray_peak, float(total))
+        d = np.linalg.norm(points[:, :2] - self.x_place[:2], axis=1)
+        k = int(np.argmax(d))
+        if d[k] > self._stray_max_dist:
+            self._stray_max_dist, self._stray_max_xy = float(d[k]), points[k, :2].copy()
+
+    def _contact_force_and_points(self) -> tuple[float, np.ndarray] | None:
+        """(total normal force [N], contact points (k, 3) body frame [m]) of the face on the paper, or None."""
+        total, pts = 0.0, []
+        f6 = np.zeros(6)
+        R, t = self.T_body_world[:3, :3], self.T_body_world[:3, 3]
+        for c in range(self.data.ncon):
+            con = self.data.contact[c]
+            g1, g2 = int(con.geom1), int(con.geom2)
+            if self.paper_id not in (g1, g2) or (g2 if g1 == self.paper_id else g1) not in self._index:
+                continue
+            mujoco.mj_contactForce(self.model, self.data, c, f6)
+            if f6[0] > 0:
+                total += f6[0]
+                pts.append(R @ con.pos + t)
+        return (total, np.array(pts)) if pts else None
+
+    def stray_marks(self) -> StrayMarks:
+        """The face–paper contacts seen while watching."""
+        return StrayMarks(
+            self._stray_s,
+            self._stray_dither_s,
+            None if self._stray_max_xy is None else self._stray_max_dist,
+            self._stray_peak,
+        )
 
     def sample(self) -> ImprintSample:
         """Record the current contacts (call with the body at rest)."""
@@ -115,9 +212,10 @@ class ImprintRecorder:
     def result(self, x_place: np.ndarray) -> ImprintResult:
         """Summary against the true placement point `x_place` [m] (3,), body frame."""
         n = self.sphere_ids.size
+        stray = None if self.x_place is None else self.stray_marks()
         if not self.samples:
             empty_xy = np.full((n, 2), np.nan)
-            return ImprintResult(None, None, None, 0.0, 0.0, 0.0, np.zeros(n, bool), np.zeros(n), empty_xy, 0, 0)
+            return ImprintResult(None, None, None, 0.0, 0.0, 0.0, np.zeros(n, bool), np.zeros(n), empty_xy, 0, 0, stray)
         F = np.array([s.sphere_force for s in self.samples])
         P = np.array([s.sphere_position for s in self.samples])
         touched = (F > 0).any(axis=0)
@@ -147,4 +245,5 @@ class ImprintRecorder:
             xy,
             len(self.samples),
             int(in_contact.sum()),
+            stray,
         )

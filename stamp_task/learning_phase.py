@@ -26,13 +26,16 @@ __all__ = ["LearningConfig", "LearningSummary", "run_learning_phase"]
 class LearningConfig:
     """Episodes, trials per episode, target box half-widths (x, y, z) [m], start distance range [m]; a fraction
     `waypoint_fraction` of the episodes starts instead at the routine's last waypoint posture (`start_posture`)
-    and aims at x_ref itself, so the first, large approach step of the task is among the learned transitions."""
+    and aims at x_ref itself, so the first, large approach step of the task is among the learned transitions.
+    relief_tension / slack_tension / slack_step: co-contraction relief and slack take-up, as in the routine."""
 
     n_episodes: int = 10
     n_trials: int = 5
     target_box: tuple[float, float, float] = (0.03, 0.03, 0.02)
     start_distance: tuple[float, float] = (0.04, 0.06)
     relief_tension: float = 300.0
+    slack_tension: float | None = None
+    slack_step: float = 0.002
     waypoint_fraction: float = 0.5
 
     def __post_init__(self) -> None:
@@ -70,7 +73,7 @@ def run_learning_phase(
 ) -> LearningSummary:
     """Run the phase on `arm` (above the desk) with `learner` observing every executed feedback command."""
     cfg = config or LearningConfig()
-    guard = SafetyGuard()
+    guard = SafetyGuard(slack_tension_N=cfg.slack_tension, slack_step_m=cfg.slack_step)
     learner.frozen = False
     updates0 = learner.updates
     commands = learned = holds = stops = 0

@@ -78,6 +78,7 @@ class RoutineConfig:
     contact_tension: contact when a tension exceeds it;
     press_depth: commanded depth below the paper; rock_deg: rocking tilt [deg]; rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
+    slack_tension / slack_step: slack take-up of the guard in free space (None = off; see `SafetyGuard`);
     outer_gain: gain of the Cartesian target correction; outer_max: its largest total shift;
     outer_joint_gate: correct only when ‖θ_ref − θ_cur‖ is below this [rad]; max_holds: consecutive
     frames without a valid estimate before the routine aborts; recover_rejected / recover_hidden: consecutive
@@ -103,6 +104,8 @@ class RoutineConfig:
     c_length: float = 0.1
     relief_tension: float = 300.0
     relief_step: float = 0.003
+    slack_tension: float | None = None
+    slack_step: float = 0.002
     outer_gain: float = 0.5
     outer_max: float = 0.03
     outer_joint_gate: float = np.deg2rad(3.0)
@@ -290,7 +293,9 @@ class StampRoutine:
         self.config = config or RoutineConfig()
         self.learner, self.on_frame, self.progress = learner, on_frame, progress
         self.dither = arm if isinstance(arm, DitheredBody) else None  #: the arm's dithered settling, if any
-        self.guard = SafetyGuard(self.config.c_length)
+        self.guard = SafetyGuard(
+            self.config.c_length, slack_tension_N=self.config.slack_tension, slack_step_m=self.config.slack_step
+        )
         self.T_body_world = invert(_T_world_body(arm.model, arm.data))
         self.face_site = arm.model.site("stamp_face").id
         self.recorder = ImprintRecorder(arm.model, arm.data, self.T_body_world)
@@ -338,7 +343,9 @@ class StampRoutine:
         return self.guard.relieve(self.arm, state, self.config.relief_tension, self.config.relief_step)
 
     def _execute(self, state: BodyState, delta: np.ndarray, result: RoutineResult, relieve: bool = True):
-        out: GuardedOutcome = self.guard.execute(self.arm, state, delta, self.config.command_duration)
+        out: GuardedOutcome = self.guard.execute(
+            self.arm, state, delta, self.config.command_duration, slack_take_up=relieve
+        )
         if out.stopped:
             result.guard_stops.append(out.stop_reason)
         state = out.state
@@ -437,11 +444,15 @@ class StampRoutine:
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
         if self.dither is not None:
             self.dither.reset(theta_hint=self.theta_ref)
+        dither = self.dither
+        dithering = lambda: dither is not None and dither.enabled and dither.scale > 0  # noqa: E731
+        self.recorder.watch(self.arm, self.x_place_true, dithering)
         try:
             return self._run(state or self.arm.state(), waypoints, result)
         except _Abort as a:
             return self._abort(result, a.state, a.reason)
         finally:
+            self.recorder.unwatch()
             if self.dither is not None:
                 self.dither.reset()
 
@@ -520,6 +531,7 @@ class StampRoutine:
         result.outer_correction = self.shift.copy()
         result.tilt_correction = self.tilt.copy()
         # ---- press and rocking: fixed length offsets, feedback frozen; sample the imprint at rest
+        self.recorder.unwatch()  # contacts from here on are the imprint, not stray marks
         if self.dither is not None:  # a dither in contact would slide the stamp over the paper
             self.dither.enabled = False
         l_contact = state.length_ref.copy()

@@ -2,7 +2,7 @@
 
 It rejects non-finite Δl, clips ‖Δl‖₂ to C_length (paper: 100 mm), keeps l_ref inside the motor
 travel, executes the command and turns a tension-limit stop into a clean, recorded outcome. It also
-records which muscles are slack after each command.
+records which muscles are slack after each command and, optionally, winds slack muscles (slack take-up).
 """
 
 from __future__ import annotations
@@ -45,24 +45,56 @@ class GuardedOutcome:
 
 
 class SafetyGuard:
-    """Guard with C_length [m] (paper: 0.1 m = 100 mm) and an optional soft tension limit [N].
+    """Guard with C_length [m] (paper: 0.1 m = 100 mm), an optional soft tension limit [N] and an optional
+    slack take-up.
 
     Above `soft_tension_N` a muscle may not be wound further (its Δl is clipped to ≥ 0), so a
     controller cannot drive a muscle that is already tight toward the hard limit by itself; the
     body's hard limit still stops anything that gets there through the antagonists.
+
+    Below `slack_tension_N` (measured before the command) a muscle is wound `slack_step_m` [m] more than
+    commanded: a slack wire holds nothing, so the small length changes of a feedback step near the target
+    would only take up slack and move no joint. Repeated over the steps this keeps every wire taut; the
+    extra winding of a wire that was just slack adds at most the tension of `slack_step_m` of stretch.
     """
 
-    def __init__(self, c_length: float = 0.1, soft_tension_N: float | None = None) -> None:
+    def __init__(
+        self,
+        c_length: float = 0.1,
+        soft_tension_N: float | None = None,
+        slack_tension_N: float | None = None,
+        slack_step_m: float = 0.002,
+    ) -> None:
         if not c_length > 0:
             raise OlfcError(f"C_length must be > 0 m, got {c_length}")
         if soft_tension_N is not None and not soft_tension_N > 0:
             raise OlfcError(f"soft_tension_N must be > 0 N or None, got {soft_tension_N}")
+        if slack_tension_N is not None and not (slack_tension_N > 0 and 0 < slack_step_m <= 0.01):
+            raise OlfcError(
+                f"slack take-up needs slack_tension_N > 0 N and 0 < slack_step_m <= 0.01 m, got "
+                f"{slack_tension_N}, {slack_step_m}"
+            )
         self.c_length = c_length
         self.soft_tension_N = soft_tension_N
+        self.slack_tension_N, self.slack_step_m = slack_tension_N, slack_step_m
         self.softened = 0  #: muscle-commands whose winding was blocked by the soft limit
+        self.taken_up = 0  #: muscle-commands wound by the slack take-up
 
     def __repr__(self) -> str:
-        return f"SafetyGuard(c_length_mm={self.c_length * 1e3:.0f}, soft_tension_N={self.soft_tension_N})"
+        return (
+            f"SafetyGuard(c_length_mm={self.c_length * 1e3:.0f}, soft_tension_N={self.soft_tension_N}, "
+            f"slack_tension_N={self.slack_tension_N}, slack_step_mm={self.slack_step_m * 1e3:.1f})"
+        )
+
+    def take_up(self, delta: np.ndarray, tension: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Wind muscles below `slack_tension_N` [N] by `slack_step_m` [m] more. Returns (Δl, changed)."""
+        if self.slack_tension_N is None:
+            return delta, False
+        slack = np.asarray(tension) < self.slack_tension_N
+        if not slack.any():
+            return delta, False
+        self.taken_up += int(slack.sum())
+        return delta - self.slack_step_m * slack, True
 
     def soften(self, delta: np.ndarray, tension: np.ndarray) -> tuple[np.ndarray, bool]:
         """Clip Δl to ≥ 0 for muscles above the soft tension limit. Returns (Δl, changed)."""
@@ -87,10 +119,18 @@ class SafetyGuard:
         return delta, False
 
     def execute(
-        self, body: MusculoskeletalBody, state: BodyState, delta: np.ndarray, duration: float = 3.0
+        self,
+        body: MusculoskeletalBody,
+        state: BodyState,
+        delta: np.ndarray,
+        duration: float = 3.0,
+        slack_take_up: bool = True,
     ) -> GuardedOutcome:
-        """Send l_ref = state.length_ref + clip(Δl) to `body`; never raises on over-tension."""
+        """Send l_ref = state.length_ref + clip(Δl) to `body` (with the slack take-up unless `slack_take_up` is
+        False, e.g. for fixed press offsets); never raises on over-tension."""
         delta, clipped = self.clip(delta)
+        if slack_take_up:
+            delta, _ = self.take_up(delta, state.tension)
         delta, softened = self.soften(delta, state.tension)
         clipped = clipped or softened
         lo, hi = body.length_range.T
@@ -114,12 +154,13 @@ class SafetyGuard:
         duration: float = 1.0,
     ) -> BodyState:
         """Co-contraction relief: lengthen every muscle above `threshold_N` [N] by `step_m` [m] per round
-        (guarded commands of `duration` [s]) until none is above it or `max_rounds` is reached."""
+        (guarded commands of `duration` [s], without slack take-up: relief only lengthens) until none is above
+        it or `max_rounds` is reached."""
         for _ in range(max_rounds):
             over = state.tension > threshold_N
             if not over.any():
                 break
-            state = self.execute(body, state, step_m * over.astype(float), duration=duration).state
+            state = self.execute(body, state, step_m * over.astype(float), duration, slack_take_up=False).state
         return state
 
 

@@ -212,6 +212,9 @@ class SimulatedArm:
         self._length_range = self._reachable_length_range()
         self.sim_seconds = 0.0  #: simulated time spent stepping [s]
         self.wall_seconds = 0.0  #: wall time spent stepping [s]
+        #: ground-truth observers called after every control tick (metrics only, e.g. the stamp task's
+        #: stray-mark monitor); controllers never see them
+        self.tick_observers: list = []
         self.reset()
 
     def __repr__(self) -> str:
@@ -360,6 +363,8 @@ class SimulatedArm:
         mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.wall_seconds += _time.perf_counter() - t0
         self.sim_seconds += self._nstep * self.model.opt.timestep
+        for observe in self.tick_observers:
+            observe()
 
     def _check_tension(self, safe_motor: np.ndarray, safe_ref: np.ndarray) -> None:
         tension = self.true_tension()

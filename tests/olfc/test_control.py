@@ -5,6 +5,7 @@ import pytest
 
 from olfc.body import BodyState
 from olfc.control import BasicFeedback, GeometricFeedback, SafetyGuard, UnsafeCommandError
+from olfc.errors import OlfcError
 from olfc.networks.jmm import JMMConfig, JointMuscleMap, geometric_dataset
 from olfc.sim.muscle import WireLaw
 
@@ -124,6 +125,21 @@ def test_soft_tension_limit_blocks_winding_of_tight_muscles():
     np.testing.assert_array_equal(out[~tight], delta[~tight])
     np.testing.assert_array_equal(out[tight], np.maximum(delta[tight], 0.0))
     assert SafetyGuard(0.1).soften(delta, tension)[1] is False
+
+
+def test_slack_take_up_winds_slack_muscles_only():
+    """Below the slack tension a muscle is wound by slack_step more than commanded; off by default."""
+    guard = SafetyGuard(0.1, slack_tension_N=5.0, slack_step_m=0.002)
+    tension = np.array([0.0, 3.0, 5.0, 80.0, 0.5, 200.0, 10.0, 0.0, 6.0, 4.9])
+    delta = np.linspace(-0.002, 0.002, 10)
+    out, changed = guard.take_up(delta, tension)
+    slack = tension < 5.0
+    assert changed and guard.taken_up == int(slack.sum())
+    np.testing.assert_allclose(out[slack], delta[slack] - 0.002)
+    np.testing.assert_array_equal(out[~slack], delta[~slack])
+    assert SafetyGuard(0.1).take_up(delta, tension)[1] is False
+    with pytest.raises(OlfcError, match="slack take-up"):
+        SafetyGuard(0.1, slack_tension_N=5.0, slack_step_m=0.05)
 
 
 def test_relieve_lengthens_tight_muscles_until_below_threshold(arm):

@@ -194,6 +194,36 @@ def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
     assert r.touched.size == 69
 
 
+def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
+    from calibration.transforms import invert
+    from olfc.control.dither import DitherConfig, DitheredBody
+    from stamp_task.routine import _T_world_body
+
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    body = DitheredBody(arm, geo, DitherConfig(cycles=6), theta_hint=np.deg2rad(WAYPOINTS_DEG[-1]))
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    x_place = np.array([0.26, 0.0, -0.3595])
+    rec = ImprintRecorder(arm.model, arm.data, invert(_T_world_body(arm.model, arm.data)))
+    assert rec.result(x_place).stray is None  # not watched: unknown, not zero
+    rec.watch(body, x_place, dithering=lambda: True)  # through the wrapper: it forwards tick_observers
+    for deg in WAYPOINTS_DEG:
+        body.command(geo.motor_lengths(np.deg2rad(deg)))
+    theta = ik.solve(x_place + np.array([0.0, 0.0, 0.03]), np.deg2rad(WAYPOINTS_DEG[-1])).theta
+    body.command(geo.motor_lengths(theta))  # 30 mm above the paper
+    air = rec.stray_marks()
+    assert air.contact_s == 0.0 and air.max_distance is None and air.peak_force == 0.0
+    body.command(geo.motor_lengths(ik.solve(x_place - np.array([0.0, 0.0, 0.01]), theta).theta))  # into the paper
+    rec.unwatch()
+    s = rec.stray_marks()
+    assert s.contact_s > 0 and s.peak_force > 0 and s.dither_contact_s == s.contact_s
+    assert s.max_distance is not None and s.max_distance < 0.1
+    assert rec._observe_tick not in arm.tick_observers
+    body.command(geo.motor_lengths(theta))
+    assert rec.stray_marks().contact_s == s.contact_s  # detached: nothing counted after unwatch()
+    assert rec.result(x_place).to_metrics()["stray_marks"]["contact_s"] == s.contact_s
+
+
 def test_short_end_to_end(tmp_path):
     from stamp_task.cli import TaskConfig, run_task, task_main
 
@@ -213,7 +243,8 @@ def test_short_end_to_end(tmp_path):
         curve = saved[key]["position_error_mm"]
         assert 1 <= len(curve) <= cfg.approach_steps + 1
         assert all(v is None or v >= 0 for v in curve)
-    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage"}
+    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage", "stray_marks"}
+    assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
     assert saved["frames"]["occluded"] > 0
     assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
     assert m["runtime_s"] > 0
