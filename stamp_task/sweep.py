@@ -4,7 +4,8 @@ One `stamp-task` run is one sample of a chaotic process (stick-slip in the joint
 lands), so a single imprint or error curve says little. The sweep runs the task for every (body seed,
 marker offset) pair, each with its own calibration, and reports per run and as medians: the approach
 error summed over the steps before and after learning, the fraction of steps where after ≤ before, the
-final approach errors, and the imprint (centre error [mm], peak force [N], coverage). Units: mm, N.
+final approach errors, the imprint (centre error [mm], peak force [N], coverage) and the stray marks (face–paper
+contact before the press: time [s], farthest point from x_place [mm]). Units: mm, N, s.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ def summarise_run(metrics: dict) -> dict:
         "imprint_center_error_mm": imp["center_error_mm"],
         "imprint_peak_force_N": imp["peak_force_N"],
         "imprint_coverage": imp["coverage"],
+        "stray_contact_s": (imp.get("stray_marks") or {}).get("contact_s"),
+        "stray_max_distance_mm": (imp.get("stray_marks") or {}).get("max_distance_mm"),
         "aborted": metrics["aborted"],
     }
     if a is not None:
