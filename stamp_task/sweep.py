@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from olfc.errors import OlfcError
 
-__all__ = ["summarise_run", "sweep_main"]
+__all__ = ["curve_summary", "summarise_run", "sweep_main"]
 
 
 def _comma_list(text: str, kind: type) -> list:
@@ -73,6 +73,34 @@ def summarise_run(metrics: dict) -> dict:
     return row
 
 
+def _padded_curves(metrics: dict, n: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """Before and after approach curves [mm] padded to `n` steps with their last value (NaN for holds)."""
+
+    def pad(curve):
+        last = next((v for v in reversed(curve) if v is not None), np.nan)
+        c = [np.nan if v is None else v for v in curve][:n]
+        return np.array(c + [last] * (n - len(c)), float)
+
+    after = metrics.get("after")
+    return pad(metrics["before"]["position_error_mm"]), None if not after else pad(after["position_error_mm"])
+
+
+def curve_summary(curves: list[tuple[np.ndarray, np.ndarray | None]]) -> dict:
+    """Per approach step: median before / after curve [mm] and the fraction of runs with after ≤ before; the
+    number of runs whose after curve is at or below the before curve at every step from 1 on."""
+    B = np.array([b for b, a in curves if a is not None])
+    A = np.array([a for b, a in curves if a is not None])
+    if not len(A):
+        return {}
+    le = (A <= B + 1e-9) | np.isnan(A) | np.isnan(B)  # a hold in either run is not counted against it
+    return {
+        "median_curve_before_mm": np.round(np.nanmedian(B, axis=0), 2).tolist(),
+        "median_curve_after_mm": np.round(np.nanmedian(A, axis=0), 2).tolist(),
+        "step_fraction_after_le_before": np.round(le.mean(axis=0), 3).tolist(),
+        "runs_every_step_after_le_before": int(le[:, 1:].all(axis=1).sum()),
+    }
+
+
 def _median(rows: list[dict], key: str) -> float | None:
     v = np.array([r[key] for r in rows if r.get(key) is not None], float)
     return float(np.median(v)) if v.size else None
@@ -83,7 +111,12 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True, help="output directory (one sub-folder per run)")
     p.add_argument("--body-seeds", default="0,1,2", help="comma list of body seeds (default 0,1,2)")
     p.add_argument("--marker-offsets-mm", default="-15,0,15", help="comma list of desk shifts [mm] (default -15,0,15)")
-    p.add_argument("--seed", type=int, default=0, help="seed of every run (default 0)")
+    p.add_argument(
+        "--seed",
+        default="0",
+        help="comma list of run seeds (learning-phase targets, occlusion draws); each (body, offset) pair runs once "
+        "per seed, so several seeds show the spread that the learning phase alone causes (default 0)",
+    )
     p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
     p.add_argument("--variant", default="B", help="Type B variant (default B, the paper's)")
     p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
@@ -96,11 +129,12 @@ def sweep_main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
-        if not bodies or not offsets:
-            raise OlfcError("--body-seeds and --marker-offsets-mm must not be empty")
+        seeds = _comma_list(args.seed, int)
+        if not bodies or not offsets or not seeds:
+            raise OlfcError("--body-seeds, --marker-offsets-mm and --seed must not be empty")
         configs = [
             TaskConfig(
-                seed=args.seed,
+                seed=s,
                 body_seed=b,
                 marker_offset_mm=o,
                 learning=not args.no_learning,
@@ -111,22 +145,29 @@ def sweep_main(argv: list[str] | None = None) -> int:
             )
             for b in bodies
             for o in offsets
+            for s in seeds
         ]
-        rows = []
+        rows, curves = [], []
         for cfg in tqdm(configs, desc="stamp sweep"):
             cal_dir = args.out / f"calibration_body{cfg.body_seed}"
             if not (cal_dir / "calibration.json").exists():
                 run_calibration(
-                    CalibrateConfig(seed=cfg.seed, body_seed=cfg.body_seed, width=cfg.width, height=cfg.height),
+                    CalibrateConfig(seed=seeds[0], body_seed=cfg.body_seed, width=cfg.width, height=cfg.height),
                     cal_dir,
                 )
             run_dir = args.out / f"body{cfg.body_seed}_offset{cfg.marker_offset_mm:+.0f}mm"
+            if len(seeds) > 1:
+                run_dir = run_dir.with_name(run_dir.name + f"_seed{cfg.seed}")
             m = run_task(cfg, run_dir, cal_dir / "calibration.json", progress=False)
-            rows.append({"body_seed": cfg.body_seed, "marker_offset_mm": cfg.marker_offset_mm, **summarise_run(m)})
+            curves.append(_padded_curves(m, cfg.approach_steps + 1))
+            rows.append(
+                {"body_seed": cfg.body_seed, "marker_offset_mm": cfg.marker_offset_mm, "seed": cfg.seed}
+                | summarise_run(m)
+            )
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-sweep: error: {exc}", file=sys.stderr)
         return 2
-    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "aborted")]
+    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "seed", "aborted")]
     imprint = _imprint_errors(rows)
     summary = {
         "runs": rows,
@@ -138,6 +179,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
             if args.no_learning
             else int(sum(r["approach_sum_after_mm"] < r["approach_sum_before_mm"] for r in rows))
         ),
+        **({} if args.no_learning else curve_summary(curves)),
         "n_runs": len(rows),
         "config": vars(args) | {"out": str(args.out)},
         "runtime_s": time.perf_counter() - t0,
@@ -153,7 +195,8 @@ def sweep_main(argv: list[str] | None = None) -> int:
             ""
             if args.no_learning
             else f"approach error sum before/after median {med['approach_sum_before_mm']:.0f}/"
-            f"{med['approach_sum_after_mm']:.0f} mm, after < before in {summary['after_sum_below_before']}; "
+            f"{med['approach_sum_after_mm']:.0f} mm, after < before in {summary['after_sum_below_before']}, "
+            f"after <= before at every step in {summary.get('runs_every_step_after_le_before')}; "
         )
         + f"{summary['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
     )
@@ -167,7 +210,8 @@ def _plot(rows: list[dict], path: Path, learning: bool) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    labels = [f"b{r['body_seed']}\n{r['marker_offset_mm']:+.0f}" for r in rows]
+    seeds = len({r.get("seed") for r in rows}) > 1
+    labels = [f"b{r['body_seed']}\n{r['marker_offset_mm']:+.0f}" + (f"\ns{r['seed']}" if seeds else "") for r in rows]
     x = np.arange(len(rows))
     axes[0].bar(x - 0.2, [r["approach_sum_before_mm"] for r in rows], 0.4, label="before learning")
     if learning:
