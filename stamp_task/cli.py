@@ -557,6 +557,8 @@ def run_task(
     ax.plot(*(targets.x_place[:2] * 1e3), "bx", ms=10, mew=2, label="x_place (vision)")
     if final_imp.center is not None:
         ax.plot(*(final_imp.center[:2] * 1e3), "k*", ms=12, label="imprint centre")
+    if final_imp.stray is not None and final_imp.stray.farthest_xy is not None:
+        ax.plot(*(final_imp.stray.farthest_xy * 1e3), "mv", ms=10, label="farthest stray mark (before the press)")
     r = scene_cfg.stamp_radius * 1e3
     ax.add_patch(plt.Circle(tuple(x_place_true[:2] * 1e3), r, fill=False, ls="--", color="r"))
     ax.set(

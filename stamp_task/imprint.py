@@ -35,18 +35,21 @@ class ImprintSample:
 @dataclass(frozen=True)
 class StrayMarks:
     """Face–paper contacts before the press (ground truth): contact time [s] in all and during dithered commands,
-    farthest contact point from x_place (horizontal) [m] (None without contact), peak total normal force [N]."""
+    farthest contact point from x_place (horizontal) [m] (None without contact) and its xy [m] (body frame),
+    peak total normal force [N]."""
 
     contact_s: float
     dither_contact_s: float
     max_distance: float | None
     peak_force: float
+    farthest_xy: np.ndarray | None = None
 
     def to_metrics(self) -> dict:
         return {
             "contact_s": self.contact_s,
             "dither_contact_s": self.dither_contact_s,
             "max_distance_mm": None if self.max_distance is None else self.max_distance * 1e3,
+            "farthest_xy_mm": None if self.farthest_xy is None else (self.farthest_xy * 1e3).tolist(),
             "peak_force_N": self.peak_force,
         }
 
@@ -182,6 +185,7 @@ class ImprintRecorder:
             self._stray_dither_s,
             None if self._stray_max_xy is None else self._stray_max_dist,
             self._stray_peak,
+            None if self._stray_max_xy is None else self._stray_max_xy.copy(),
         )
 
     def sample(self) -> ImprintSample:

@@ -218,6 +218,7 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     s = rec.stray_marks()
     assert s.contact_s > 0 and s.peak_force > 0 and s.dither_contact_s == s.contact_s
     assert s.max_distance is not None and s.max_distance < 0.1
+    assert np.linalg.norm(s.farthest_xy - x_place[:2]) == pytest.approx(s.max_distance)
     assert rec._observe_tick not in arm.tick_observers
     body.command(geo.motor_lengths(theta))
     assert rec.stray_marks().contact_s == s.contact_s  # detached: nothing counted after unwatch()
