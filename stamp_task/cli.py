@@ -282,7 +282,23 @@ def run_task(
     cache_dir: Path | None = Path("runs/cache"),
 ) -> dict:
     """The stamp task end to end: calibrate (if needed), targets, before run, learning, after run; writes
-    metrics.json, plots and annotated frames into `out_dir` and returns the metrics."""
+    metrics.json, plots and annotated frames into `out_dir` and returns the metrics.
+
+    Torch runs on one intra-op thread during the task (restored afterwards): the after-learning run is chaotic in
+    the last bits of the learned weights, and a multi-threaded sum changes them with the machine's core count
+    (on body 0 the imprint moved from 19.8 to 5.4 mm between 2 threads and 1). One thread makes a seed repeatable
+    across machines."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) -> dict:
     import cv2
     import matplotlib
 

@@ -225,6 +225,22 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     assert rec.result(x_place).to_metrics()["stray_marks"]["contact_s"] == s.contact_s
 
 
+def test_run_task_pins_torch_to_one_thread_and_restores_it(monkeypatch, tmp_path):
+    import torch
+
+    import stamp_task.cli as cli
+
+    seen = []
+    monkeypatch.setattr(cli, "_run_task", lambda *a: seen.append(torch.get_num_threads()) or {"ok": True})
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert cli.run_task(cli.TaskConfig(), tmp_path) == {"ok": True}
+        assert seen == [1] and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_short_end_to_end(tmp_path):
     from stamp_task.cli import TaskConfig, run_task, task_main
 
