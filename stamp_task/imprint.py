@@ -116,7 +116,7 @@ class ImprintRecorder:
             raise OlfcError("the model has no stamp_face_* geoms: is the stamp scene built in?")
         self.paper_id = self.model.geom("paper").id
         self._index = {int(g): k for k, g in enumerate(self.sphere_ids)}
-        self._paper_top = float(self.data.geom_xpos[self.paper_id][2] + self.model.geom_size[self.paper_id][2])
+        self._paper_top = np.inf  # world z [m] of the paper's top, set by `watch()` (needs forwarded positions)
         self._face_site = self.model.site("stamp_face").id
         self._watching: tuple | None = None  # (arm, is_dithering callable) while watching
         self._last_time = 0.0
@@ -135,6 +135,7 @@ class ImprintRecorder:
             self.x_place = np.asarray(x_place, float)
             self._watching = (arm, dithering)
             self._last_time = float(self.data.time)
+            self._paper_top = float(self.data.geom_xpos[self.paper_id][2] + self.model.geom_size[self.paper_id][2])
             arm.tick_observers.append(self._observe_tick)
 
     def unwatch(self) -> None:
@@ -162,21 +163,29 @@ class ImprintRecorder:
         if d[k] > self._stray_max_dist:
             self._stray_max_dist, self._stray_max_xy = float(d[k]), points[k, :2].copy()
 
-    def _contact_force_and_points(self) -> tuple[float, np.ndarray] | None:
-        """(total normal force [N], contact points (k, 3) body frame [m]) of the face on the paper, or None."""
-        total, pts = 0.0, []
+    def _face_contacts(self):
+        """Yields (sphere index, normal force [N], contact point [m] (3,) body frame) for every face–paper contact
+        with a positive normal force."""
         f6 = np.zeros(6)
         R, t = self.T_body_world[:3, :3], self.T_body_world[:3, 3]
         for c in range(self.data.ncon):
             con = self.data.contact[c]
             g1, g2 = int(con.geom1), int(con.geom2)
-            if self.paper_id not in (g1, g2) or (g2 if g1 == self.paper_id else g1) not in self._index:
+            if self.paper_id not in (g1, g2):
+                continue
+            k = self._index.get(g2 if g1 == self.paper_id else g1)
+            if k is None:
                 continue
             mujoco.mj_contactForce(self.model, self.data, c, f6)
             if f6[0] > 0:
-                total += f6[0]
-                pts.append(R @ con.pos + t)
-        return (total, np.array(pts)) if pts else None
+                yield k, float(f6[0]), R @ con.pos + t
+
+    def _contact_force_and_points(self) -> tuple[float, np.ndarray] | None:
+        """(total normal force [N], contact points (k, 3) body frame [m]) of the face on the paper, or None."""
+        contacts = list(self._face_contacts())
+        if not contacts:
+            return None
+        return sum(f for _, f, _ in contacts), np.array([p for _, _, p in contacts])
 
     def stray_marks(self) -> StrayMarks:
         """The face–paper contacts seen while watching."""
@@ -193,22 +202,9 @@ class ImprintRecorder:
         n = self.sphere_ids.size
         force = np.zeros(n)
         pos = np.full((n, 3), np.nan)
-        f6 = np.zeros(6)
-        R, t = self.T_body_world[:3, :3], self.T_body_world[:3, 3]
-        for c in range(self.data.ncon):
-            con = self.data.contact[c]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            if self.paper_id not in (g1, g2):
-                continue
-            other = g2 if g1 == self.paper_id else g1
-            k = self._index.get(other)
-            if k is None:
-                continue
-            mujoco.mj_contactForce(self.model, self.data, c, f6)
-            if f6[0] <= 0:
-                continue
-            force[k] += f6[0]
-            pos[k] = R @ con.pos + t
+        for k, f, p in self._face_contacts():
+            force[k] += f
+            pos[k] = p
         s = ImprintSample(float(force.sum()), force, pos)
         self.samples.append(s)
         return s
