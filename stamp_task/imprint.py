@@ -19,7 +19,21 @@ import numpy as np
 
 from olfc.errors import OlfcError
 
-__all__ = ["ImprintRecorder", "ImprintResult", "ImprintSample", "StrayMarks"]
+__all__ = [
+    "GOAL_CENTER_M",
+    "GOAL_MIN_COVERAGE",
+    "GOAL_MIN_PEAK_FORCE_N",
+    "ImprintRecorder",
+    "ImprintResult",
+    "ImprintSample",
+    "StrayMarks",
+]
+
+#: The stamp task's goal: imprint centre within 2 mm of x_place with a firm press. "Firm" is read here as at
+#: least half of the face touching (an edge print of a tilted stamp is not an imprint) with a peak of ≥ 10 N.
+GOAL_CENTER_M = 0.002
+GOAL_MIN_COVERAGE = 0.5
+GOAL_MIN_PEAK_FORCE_N = 10.0
 
 
 @dataclass(frozen=True)
@@ -74,6 +88,16 @@ class ImprintResult:
     samples_in_contact: int
     stray: StrayMarks | None = None
 
+    @property
+    def goal_met(self) -> bool:
+        """Centre within `GOAL_CENTER_M`, coverage ≥ `GOAL_MIN_COVERAGE` and peak force ≥ `GOAL_MIN_PEAK_FORCE_N`."""
+        return (
+            self.center_error is not None
+            and self.center_error <= GOAL_CENTER_M
+            and self.coverage >= GOAL_MIN_COVERAGE
+            and self.peak_force >= GOAL_MIN_PEAK_FORCE_N
+        )
+
     def to_metrics(self) -> dict:
         """JSON-ready dict in mm / N."""
 
@@ -92,6 +116,12 @@ class ImprintResult:
             "samples": self.samples,
             "samples_in_contact": self.samples_in_contact,
             "stray_marks": None if self.stray is None else self.stray.to_metrics(),
+            "goal_met": self.goal_met,
+            "goal": {
+                "center_error_mm": GOAL_CENTER_M * 1e3,
+                "min_coverage": GOAL_MIN_COVERAGE,
+                "min_peak_force_N": GOAL_MIN_PEAK_FORCE_N,
+            },
         }
 
 

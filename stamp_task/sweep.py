@@ -59,6 +59,7 @@ def summarise_run(metrics: dict) -> dict:
         "imprint_center_error_mm": imp["center_error_mm"],
         "imprint_peak_force_N": imp["peak_force_N"],
         "imprint_coverage": imp["coverage"],
+        "imprint_goal_met": imp.get("goal_met"),
         "stray_contact_s": (imp.get("stray_marks") or {}).get("contact_s"),
         "stray_max_distance_mm": (imp.get("stray_marks") or {}).get("max_distance_mm"),
         "aborted": metrics["aborted"],
@@ -167,12 +168,13 @@ def sweep_main(argv: list[str] | None = None) -> int:
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-sweep: error: {exc}", file=sys.stderr)
         return 2
-    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "seed", "aborted")]
+    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "seed", "aborted", "imprint_goal_met")]
     imprint = _imprint_errors(rows)
     summary = {
         "runs": rows,
         "median": {k: _median(rows, k) for k in keys},
         "imprint_within_2mm": int(np.sum(imprint <= 2.0)),
+        "imprint_goal_met": int(sum(bool(r["imprint_goal_met"]) for r in rows)),
         "no_imprint": int(np.sum(np.isnan(imprint))),
         "after_sum_below_before": (
             None
@@ -190,7 +192,8 @@ def sweep_main(argv: list[str] | None = None) -> int:
     med = summary["median"]
     print(
         f"{len(rows)} runs: imprint centre median {med['imprint_center_error_mm']:.1f} mm "
-        f"({summary['imprint_within_2mm']} within 2 mm, {summary['no_imprint']} without contact); "
+        f"({summary['imprint_within_2mm']} within 2 mm, {summary['imprint_goal_met']} meeting the goal with a firm "
+        f"press, {summary['no_imprint']} without contact); "
         + (
             ""
             if args.no_learning

@@ -194,6 +194,23 @@ def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
     assert r.touched.size == 69
 
 
+def test_imprint_goal_needs_the_centre_and_a_firm_full_face_press():
+    import dataclasses
+
+    from stamp_task.imprint import ImprintResult
+
+    n = 69
+    base = ImprintResult(
+        np.zeros(3), 0.0015, 0.0015, 20.0, 15.0, 0.6, np.ones(n, bool), np.ones(n), np.zeros((n, 2)), 6, 6
+    )
+    assert base.goal_met and base.to_metrics()["goal_met"] is True
+    assert not dataclasses.replace(base, coverage=0.03).goal_met  # an edge print
+    assert not dataclasses.replace(base, peak_force=5.0).goal_met  # not firm
+    assert not dataclasses.replace(base, center_error=0.0025).goal_met
+    assert not dataclasses.replace(base, center=None, center_error=None).goal_met
+    assert base.to_metrics()["goal"] == {"center_error_mm": 2.0, "min_coverage": 0.5, "min_peak_force_N": 10.0}
+
+
 def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     from calibration.transforms import invert
     from olfc.control.dither import DitherConfig, DitheredBody

@@ -9,7 +9,13 @@ from stamp_task.sweep import _padded_curves, curve_summary, summarise_run, sweep
 
 def _metrics(before, after, center=1.5):
     stray = {"contact_s": 0.5, "dither_contact_s": 0.1, "max_distance_mm": 30.0, "peak_force_N": 4.0}
-    imprint = {"center_error_mm": center, "peak_force_N": 20.0, "coverage": 0.5, "stray_marks": stray}
+    imprint = {
+        "center_error_mm": center,
+        "peak_force_N": 20.0,
+        "coverage": 0.5,
+        "stray_marks": stray,
+        "goal_met": False,
+    }
     return {
         "before": {"position_error_mm": before},
         "after": None if after is None else {"position_error_mm": after},
@@ -25,6 +31,7 @@ def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
     assert row["final_after_mm"] == pytest.approx(5.0) and row["final_before_mm"] == pytest.approx(10.0)
     assert row["fraction_steps_after_le_before"] == pytest.approx(1.0)
     assert row["stray_contact_s"] == 0.5 and row["stray_max_distance_mm"] == 30.0
+    assert row["imprint_goal_met"] is False
 
 
 def test_summary_counts_steps_where_after_is_worse_and_skips_holds():
