@@ -92,12 +92,15 @@ def pretrained_network(
     """Pretrain (or load from `cache_dir`) the network of `variant` on geometric transitions.
 
     The geometric model's lengths differences do not depend on its zero offset, so one cached
-    network serves every body of the same design.
+    network serves every body of the same design. The cache key includes torch's intra-op thread count:
+    fits with different counts differ in the last bits, and the stamp task (which runs on one thread for
+    repeatability) must not load a network fitted with another count.
     """
     net = make_network(variant, config)
     cache = None
     if cache_dir is not None:
-        tag = repr((variant, asdict(config), seed, hashlib.sha256(geo.design.read_bytes()).hexdigest()))
+        design = hashlib.sha256(geo.design.read_bytes()).hexdigest()
+        tag = repr((variant, asdict(config), seed, design, torch.get_num_threads()))
         cache = Path(cache_dir) / f"pretrained_{variant}_{hashlib.sha256(tag.encode()).hexdigest()[:12]}.pt"
         if cache.is_file():
             return load_transition_network(cache, net.kind, config.online_lr)
