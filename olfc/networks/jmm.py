@@ -90,13 +90,15 @@ class JointMuscleMap:
 
         The network is trained on the design lengths without the zero-posture offset and the
         offset is added to its output bias afterwards (exact), so one pretrained network serves
-        every body; with `cache_dir` it is stored there and reused.
+        every body; with `cache_dir` it is stored there and reused (keyed by the config, the design and
+        torch's intra-op thread count, as in `olfc.learning.pretraining.pretrained_network`).
         """
         cache = None
         if cache_dir is not None:
             tag = f"{config.hidden}-{config.tension_range_N}-{config.zero_tension_N}-{config.margin_deg}-"
             tag += f"{config.geometric_samples}-{config.geometric_epochs}-{config.lr}-{config.batch_size}-{seed}-"
             tag += _stable_hash(geo.design.read_text())  # a changed design invalidates the cache
+            tag += f"-threads{torch.get_num_threads()}"  # fits with other thread counts differ in the last bits
             cache = Path(cache_dir) / f"jmm_geometric_{_stable_hash(tag)}.pt"
             if cache.is_file():
                 jmm = cls.load(cache)
