@@ -96,11 +96,12 @@ def pretrained_network(
     fits with different counts differ in the last bits, and the stamp task (which runs on one thread for
     repeatability) must not load a network fitted with another count.
     """
+    torch.manual_seed(seed)  # the initial weights too: otherwise they depend on what ran before in the process
     net = make_network(variant, config)
     cache = None
     if cache_dir is not None:
         design = hashlib.sha256(geo.design.read_bytes()).hexdigest()
-        tag = repr((variant, asdict(config), seed, design, torch.get_num_threads()))
+        tag = repr((variant, asdict(config), seed, design, torch.get_num_threads(), "seeded-init"))
         cache = Path(cache_dir) / f"pretrained_{variant}_{hashlib.sha256(tag.encode()).hexdigest()[:12]}.pt"
         if cache.is_file():
             return load_transition_network(cache, net.kind, config.online_lr)
