@@ -208,3 +208,18 @@ def test_anchored_type_b_sends_nothing_at_the_target_and_the_paper_form_does(geo
     bias = TypeBController(net, geo).predict(THETA, np.zeros(10), np.zeros(10)) - THETA
     assert np.linalg.norm(bias) > 1e-3
     assert np.linalg.norm(TypeBController(net, geo).delta_length(state, THETA)) > 0.0
+
+
+def test_pretraining_does_not_depend_on_what_ran_before():
+    """The initial weights are seeded too: a process that drew random numbers first gets the same network."""
+    import torch
+
+    from olfc.geometric import GeometricModel
+    from olfc.learning.pretraining import PretrainConfig, pretrained_network
+
+    geo = GeometricModel()
+    cfg = PretrainConfig(samples=200, epochs=2)
+    a = pretrained_network("B", geo, cfg, seed=0).mlp.state_dict()
+    torch.rand(1000)  # e.g. another component used torch's global generator first
+    b = pretrained_network("B", geo, cfg, seed=0).mlp.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
