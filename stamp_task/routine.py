@@ -343,14 +343,16 @@ class StampRoutine:
     def _relieve(self, state: BodyState) -> BodyState:
         return self.guard.relieve(self.arm, state, self.config.relief_tension, self.config.relief_step)
 
-    def _execute(self, state: BodyState, delta: np.ndarray, result: RoutineResult, relieve: bool = True):
+    def _execute(self, state: BodyState, delta: np.ndarray, result: RoutineResult, free_space: bool = True):
+        """Guarded command; in free space with the guard's slack take-up and the co-contraction relief after it
+        (the press, a fixed length offset in contact, has neither). Returns (outcome, state)."""
         out: GuardedOutcome = self.guard.execute(
-            self.arm, state, delta, self.config.command_duration, slack_take_up=relieve
+            self.arm, state, delta, self.config.command_duration, slack_take_up=free_space
         )
         if out.stopped:
             result.guard_stops.append(out.stop_reason)
         state = out.state
-        if relieve:
+        if free_space:
             state = self._relieve(state)
         return out, state
 
@@ -445,9 +447,7 @@ class StampRoutine:
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
         if self.dither is not None:
             self.dither.reset(theta_hint=self.theta_ref)
-        dither = self.dither
-        dithering = lambda: dither is not None and dither.enabled and dither.scale > 0  # noqa: E731
-        self.recorder.watch(self.arm, self.x_place_true, dithering)
+        self.recorder.watch(self.arm, self.x_place_true, lambda: self.dither is not None and self.dither.active)
         try:
             return self._run(state or self.arm.state(), waypoints, result)
         except _Abort as a:
@@ -545,7 +545,7 @@ class StampRoutine:
         for k, dt in enumerate(tilts):
             theta_p = self._solve(x_press, theta_surface, tilt=self.tilt + np.array(dt))
             target = l_contact + self.geo.motor_lengths(theta_p) - l_surface
-            out, state = self._execute(state, target - state.length_ref, result, relieve=False)
+            out, state = self._execute(state, target - state.length_ref, result, free_space=False)
             self.recorder.sample()
             m_p = Measurement(None, "press (feedback frozen)", None)
             self._record(

@@ -84,6 +84,11 @@ class DitheredBody:
         if theta_hint is not None:
             self.theta_hint = np.asarray(theta_hint, float)
 
+    @property
+    def active(self) -> bool:
+        """True when a settled command would be dithered (enabled, with cycles and a positive amplitude)."""
+        return self.enabled and self.config.cycles > 0 and self.config.amplitude * self.scale > 0
+
     def __getattr__(self, name: str):
         return getattr(self.body, name)
 
@@ -118,7 +123,7 @@ class DitheredBody:
         """Ramp to `length_ref` [m]; with `settle` (and the dither enabled) dither around it, then settle."""
         c = self.config
         amplitude = c.amplitude * self.scale
-        if not settle or not self.enabled or c.cycles == 0 or amplitude <= 0:
+        if not settle or not self.active:
             return self.body.command(length_ref, duration, settle)
         target = np.asarray(length_ref, float)
         self.body.command(target, duration, settle=False)
