@@ -46,12 +46,7 @@ def summarise_run(metrics: dict) -> dict:
     before = metrics["before"]["position_error_mm"]
     after = metrics["after"]["position_error_mm"] if metrics.get("after") else []
     n = max(len(before), len(after))
-
-    def padded(curve):  # a curve that stopped at the tolerance keeps its last value
-        last = next((v for v in reversed(curve) if v is not None), np.nan)
-        return np.array([np.nan if v is None else v for v in curve] + [last] * (n - len(curve)), float)
-
-    b, a = padded(before), padded(after) if after else None
+    b, a = _pad(before, n), _pad(after, n) if after else None
     imp = metrics["imprint"]
     row = {
         "approach_sum_before_mm": float(np.nansum(b)),
@@ -74,16 +69,18 @@ def summarise_run(metrics: dict) -> dict:
     return row
 
 
+def _pad(curve: list, n: int) -> np.ndarray:
+    """`curve` [mm] as `n` steps: holds (None) as NaN, cut at `n`, and a curve that stopped at the tolerance padded
+    with its last value."""
+    last = next((v for v in reversed(curve) if v is not None), np.nan)
+    c = [np.nan if v is None else v for v in curve][:n]
+    return np.array(c + [last] * (n - len(c)), float)
+
+
 def _padded_curves(metrics: dict, n: int) -> tuple[np.ndarray, np.ndarray | None]:
-    """Before and after approach curves [mm] padded to `n` steps with their last value (NaN for holds)."""
-
-    def pad(curve):
-        last = next((v for v in reversed(curve) if v is not None), np.nan)
-        c = [np.nan if v is None else v for v in curve][:n]
-        return np.array(c + [last] * (n - len(c)), float)
-
+    """Before and after approach curves [mm] padded to `n` steps (see `_pad`)."""
     after = metrics.get("after")
-    return pad(metrics["before"]["position_error_mm"]), None if not after else pad(after["position_error_mm"])
+    return _pad(metrics["before"]["position_error_mm"], n), None if not after else _pad(after["position_error_mm"], n)
 
 
 def curve_summary(curves: list[tuple[np.ndarray, np.ndarray | None]]) -> dict:
