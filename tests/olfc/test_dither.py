@@ -44,6 +44,13 @@ def test_dithered_body_is_a_body_and_passes_through_when_off():
     body.command(target)
     assert fake.commands == 2 + 1 + 2 * 4 + 1
     np.testing.assert_allclose(fake.length_ref, target)  # ends on the target itself
+    assert body.active
+    body.scale = 0.0
+    assert not body.active
+    n = fake.commands
+    body.command(target)
+    assert fake.commands == n + 1  # `active` is what decides: scale 0 sends the target plainly
+    assert not DitheredBody(fake, _FakeGeo(), DitherConfig(cycles=0)).active
 
 
 def test_dither_amplitude_decays_around_the_target():

@@ -279,6 +279,13 @@ def test_short_end_to_end(tmp_path):
         assert all(v is None or v >= 0 for v in curve)
     assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage", "stray_marks"}
     assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
+    assert set(saved["after"]["imprint"]["stray_marks"]) == {
+        "contact_s",
+        "dither_contact_s",
+        "max_distance_mm",
+        "farthest_xy_mm",
+        "peak_force_N",
+    }
     assert saved["frames"]["occluded"] > 0
     assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
     assert m["runtime_s"] > 0
