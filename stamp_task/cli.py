@@ -227,6 +227,12 @@ def estimate_main(argv: list[str] | None = None) -> int:
     return 0
 
 
+GIMBAL_HELP = (
+    "stiffness [N·m/rad] of the stamp face's self-aligning mount (two spring hinges, ±20 deg, like a stamp's foam "
+    "cushion or a hand's grip); 0 = the face fixed rigidly to the forearm (default %(default)s)"
+)
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     """Options of `stamp-task` (CLI units: mm). Seeds, render size [px], desk-marker shift along x [mm],
@@ -248,9 +254,15 @@ class TaskConfig:
     variant: str = "B"
     slack_takeup: bool = False
     dither_deg: float = 10.0
+    stamp_gimbal: float = 0.0
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
+
+        if not 0.0 <= self.stamp_gimbal <= 100.0:
+            raise OlfcError(
+                f"--stamp-gimbal must be within [0, 100] N·m/rad (0 = a rigid mount), got {self.stamp_gimbal}"
+            )
 
         if not 0.0 <= self.dither_deg <= 30.0:
             raise OlfcError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
@@ -328,6 +340,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         height=config.height,
         desk_marker_xy=(base.desk_marker_xy[0] + dx, base.desk_marker_xy[1]),
         paper_center=(base.paper_center[0] + dx, base.paper_center[1]),
+        stamp_gimbal_stiffness=config.stamp_gimbal or None,
     )
     arm = SimulatedArm(
         SimArmConfig(body_seed=config.body_seed, joint_sensors=config.joint_sensors, slack_takeup=config.slack_takeup),
@@ -632,6 +645,7 @@ def task_main(argv: list[str] | None = None) -> int:
         default="B",
         help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
     )
+    p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     args = p.parse_args(argv)
     try:
         cfg = TaskConfig(
@@ -649,6 +663,7 @@ def task_main(argv: list[str] | None = None) -> int:
             variant=args.variant,
             slack_takeup=args.slack_takeup,
             dither_deg=args.dither_deg,
+            stamp_gimbal=args.stamp_gimbal,
         )
         m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
     except (OlfcError, ValueError, OSError) as exc:
@@ -661,10 +676,11 @@ def task_main(argv: list[str] | None = None) -> int:
 
     imp = m["imprint"]
     ce = "n/a" if imp["center_error_mm"] is None else f"{imp['center_error_mm']:.1f}"
+    sm = "n/a" if imp.get("smear_mm") is None else f"{imp['smear_mm']:.1f}"
     print(
         f"approach error before {last(m['before'])} mm, after {last(m['after'])} mm; imprint centre {ce} mm from "
         f"x_place, peak {imp['peak_force_N']:.1f} N, mean {imp['mean_force_N']:.1f} N, coverage "
-        f"{imp['coverage'] * 100:.0f} %; {m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
+        f"{imp['coverage'] * 100:.0f} %, smear {sm} mm; {m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
         + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
     )
     return 0

@@ -21,6 +21,7 @@ from olfc.errors import OlfcError
 
 __all__ = [
     "GOAL_CENTER_M",
+    "GOAL_MAX_SMEAR_M",
     "GOAL_MIN_COVERAGE",
     "GOAL_MIN_PEAK_FORCE_N",
     "ImprintRecorder",
@@ -34,6 +35,7 @@ __all__ = [
 GOAL_CENTER_M = 0.002
 GOAL_MIN_COVERAGE = 0.5
 GOAL_MIN_PEAK_FORCE_N = 10.0
+GOAL_MAX_SMEAR_M = 0.002
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,9 @@ class ImprintResult:
     """Imprint summary. Centre: mean xy of the touched spheres' contact points [m] (3,) (z: paper);
     `center_error` [m] horizontal distance from x_place; forces [N] over samples with contact; coverage:
     touched spheres / all face spheres; `touched` mask (n_spheres,); `face_xy` [m] contact xy per sphere;
-    `stray`: the contacts before the press (None if they were not watched)."""
+    `stray`: the contacts before the press (None if they were not watched); `smear` [m]: the largest distance
+    between two contact points of one sphere over the samples (how far the face slid on the paper, or printed
+    twice, during the press; None without contact)."""
 
     center: np.ndarray | None
     center_error: float | None
@@ -87,15 +91,19 @@ class ImprintResult:
     samples: int
     samples_in_contact: int
     stray: StrayMarks | None = None
+    smear: float | None = None
 
     @property
     def goal_met(self) -> bool:
-        """Centre within `GOAL_CENTER_M`, coverage ≥ `GOAL_MIN_COVERAGE` and peak force ≥ `GOAL_MIN_PEAK_FORCE_N`."""
+        """Centre within `GOAL_CENTER_M`, coverage ≥ `GOAL_MIN_COVERAGE`, peak force ≥ `GOAL_MIN_PEAK_FORCE_N` and
+        a smear of at most `GOAL_MAX_SMEAR_M` (a print smeared over the paper is not placed, whatever its mean)."""
         return (
             self.center_error is not None
             and self.center_error <= GOAL_CENTER_M
             and self.coverage >= GOAL_MIN_COVERAGE
             and self.peak_force >= GOAL_MIN_PEAK_FORCE_N
+            and self.smear is not None
+            and self.smear <= GOAL_MAX_SMEAR_M
         )
 
     def to_metrics(self) -> dict:
@@ -115,12 +123,14 @@ class ImprintResult:
             "face_spheres": int(self.touched.size),
             "samples": self.samples,
             "samples_in_contact": self.samples_in_contact,
+            "smear_mm": mm(self.smear),
             "stray_marks": None if self.stray is None else self.stray.to_metrics(),
             "goal_met": self.goal_met,
             "goal": {
                 "center_error_mm": GOAL_CENTER_M * 1e3,
                 "min_coverage": GOAL_MIN_COVERAGE,
                 "min_peak_force_N": GOAL_MIN_PEAK_FORCE_N,
+                "max_smear_mm": GOAL_MAX_SMEAR_M * 1e3,
             },
         }
 
@@ -252,8 +262,11 @@ class ImprintRecorder:
         totals = F.sum(axis=1)
         in_contact = totals > 0
         xy = np.full((n, 2), np.nan)
+        smear = 0.0 if touched.any() else None
         for k in np.flatnonzero(touched):  # mean contact point of each touched sphere over its contact samples
-            xy[k] = P[F[:, k] > 0, k, :2].mean(axis=0)
+            pts = P[F[:, k] > 0, k, :2]
+            xy[k] = pts.mean(axis=0)
+            smear = max(smear, float(np.linalg.norm(pts[:, None] - pts[None], axis=2).max()))
         if touched.any():
             c_xy = xy[touched].mean(axis=0)
             center = np.array([c_xy[0], c_xy[1], float(x_place[2])])
@@ -276,4 +289,5 @@ class ImprintRecorder:
             len(self.samples),
             int(in_contact.sum()),
             stray,
+            smear,
         )

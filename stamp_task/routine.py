@@ -10,15 +10,20 @@ model underestimates wrapped paths). An outer Cartesian loop moves the IK target
 x_ref and the stamp face position measured by vision (hand board + the stamp's design offset).
 
 With a `DitheredBody` as the arm (olfc.control.dither), every settled command ends with a decaying dither that
-erases the joint-friction history. In the descent it moves every joint, as in the approach (a dither kept to the
-null space of ∂z_face/∂θ, to hold the face height, made the first 10 mm level land 6–35 mm off), and it stops
-from `contact_level` down: a dither in contact would smear the imprint. It is off in the press and when relaxing
-after an abort.
+erases the joint-friction history. In the descent it moves every joint, as in the approach, down to
+`contact_level` above the paper (a dither kept to the null space of ∂z_face/∂θ there made the first 10 mm level
+land 6–35 mm off). From `contact_level` down to `final_level` it only swings the face horizontally, at constant
+height and tilt (the columns of the inverse 5-constraint Jacobian), so it clears the paper while it still erases
+the friction; at `final_level` up to `final_level_steps` feedback steps bring the face within `final_level_tol`
+of x_place. The commands onto the paper are plain (a dither in contact would smear the imprint); it is off in the
+press and when relaxing after an abort.
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
-the paper, a stall (a 10 mm descent step that moved the face less than `stall_fraction` of it) or a
+the paper, a stall near the paper (a 10 mm descent step that moved the face less than `stall_fraction` of it,
+with the measured face within `stall_margin` of the paper: higher up a stall is joint friction, not contact) or a
 tension rise. In contact the feedback stops: the press is a fixed length offset (IK of x_place
-`press_depth` below the paper minus IK at the surface), then rocking (the same with the stamp axis tilted
+`press_depth` below the paper minus IK at the contact height: the last command's, or the measured face's for a
+contact seen above the paper), then rocking (the same with the stamp axis tilted
 ± `rock_deg`), then a lift back to the approach lengths. Frames: body (torso) frame; SI units inside.
 """
 
@@ -75,8 +80,13 @@ class RoutineConfig:
     measured face is this close to the paper while the commanded level is at most `contact_level` above it
     (a lower vision height reading further up is a bad board pose, not contact); stall_fraction: contact when
     a descent step to or below the paper moved the face less than this fraction of the commanded drop;
-    contact_tension: contact when a tension exceeds it;
-    press_depth: commanded depth below the paper; rock_deg: rocking tilt [deg]; rock_cycles;
+    stall_margin: a stall counts as contact only with the measured face at most this far above the paper (higher
+    up, joint friction holds the arm in the air and the feedback goes on); contact_tension: contact when a tension
+    exceeds it;
+    level_swing: horizontal swing [m] of the dither from `contact_level` down (0 = plain commands there);
+    final_level: height [m] of the last level above the paper; final_level_tol / final_level_steps: horizontal
+    tolerance and step limit there (the other levels: level_tol / level_max_steps);
+    press_depth: commanded depth below the paper (see the module doc); rock_deg: rocking tilt [deg]; rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     slack_tension / slack_step: slack take-up of the guard in free space (None = off, the default: it made the
     before runs worse, see the README; `SafetyGuard`);
@@ -98,6 +108,11 @@ class RoutineConfig:
     contact_margin: float = 0.003
     contact_level: float = 0.01
     stall_fraction: float = 0.3
+    stall_margin: float = 0.004
+    level_swing: float = 0.010
+    final_level: float = 0.010
+    final_level_tol: float = 0.002
+    final_level_steps: int = 4
     contact_tension: float = 600.0
     press_depth: float = 0.010
     rock_deg: float = 3.0
@@ -125,6 +140,11 @@ class RoutineConfig:
         if not self.descend_step > 0 or not self.press_depth >= 0:
             raise OlfcError(
                 f"descend_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, {self.press_depth}"
+            )
+        if not self.final_level > 0 or not self.level_swing >= 0 or self.final_level_steps < 1:
+            raise OlfcError(
+                f"final_level must be > 0 m, level_swing >= 0 m and final_level_steps >= 1, got {self.final_level}, "
+                f"{self.level_swing}, {self.final_level_steps}"
             )
 
 
@@ -340,6 +360,27 @@ class StampRoutine:
         """Ground-truth stamp face centre [m] (3,) in the body frame (metrics only)."""
         return self.T_body_world[:3, :3] @ self.arm.data.site_xpos[self.face_site] + self.T_body_world[:3, 3]
 
+    def _descent_dither(self, h: float, theta_ref: np.ndarray) -> None:
+        """The dither pattern for a descent command to `h` [m] above the paper (see module doc): every joint above
+        `contact_level`; from there down to the paper, swings of `level_swing` [m] that move the face only
+        horizontally, at constant height and tilt (design model, first order); plain commands onto the paper and
+        near a singular posture (or with `level_swing` 0)."""
+        if self.dither is None:
+            return
+        c = self.config
+        if h > c.contact_level + 1e-9:
+            self.dither.directions, self.dither.scale = np.eye(5), 1.0
+            self.dither.theta_hint = self.theta_ref
+            return
+        J = self.ik.pose_jacobian(theta_ref)
+        if h <= 1e-9 or c.level_swing <= 0 or np.linalg.cond(J) > 1e3:
+            self.dither.scale = 0.0
+            return
+        J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)
+        self.dither.directions = J_inv[:, :2].T * (c.level_swing / self.dither.config.amplitude)
+        self.dither.scale = 1.0
+        self.dither.theta_hint = theta_ref
+
     def _relieve(self, state: BodyState) -> BodyState:
         return self.guard.relieve(self.arm, state, self.config.relief_tension, self.config.relief_step)
 
@@ -454,8 +495,8 @@ class StampRoutine:
             return self._abort(result, a.state, a.reason)
         finally:
             self.recorder.unwatch()
-            if self.dither is not None:
-                self.dither.reset()
+            if self.dither is not None:  # the full pattern again, with the Jacobian posture it started with
+                self.dither.reset(theta_hint=self.theta_ref)
 
     def _run(self, state: BodyState, waypoints: bool, result: RoutineResult) -> RoutineResult:
         c = self.config
@@ -489,6 +530,7 @@ class StampRoutine:
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
+        h_cmd = h  # height of the last descent command
         at_level = self._holds = 0
         for k in range(c.descend_max_steps):
             if m.theta is None:
@@ -502,7 +544,7 @@ class StampRoutine:
                 contact = f"tension {state.tension.max():.0f} N > {c.contact_tension:.0f} N"
             elif prev_z is not None and m.x_face is not None and last_drop > 0 and h <= 1e-9:
                 drop = prev_z - float(m.x_face[2])
-                if drop < c.stall_fraction * last_drop:
+                if drop < c.stall_fraction * last_drop and m.x_face[2] - surface <= c.stall_margin:
                     contact = f"stall: face moved {drop * 1e3:.1f} mm on a {last_drop * 1e3:.0f} mm step"
             x_level = self.targets.x_place + np.array([0.0, 0.0, h])
             rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
@@ -516,15 +558,20 @@ class StampRoutine:
             h_prev = h
             if h > 1e-9:  # levels above the paper: the next one once the horizontal error is small
                 at_level += 1
-                if k == 0 or e_xy <= c.level_tol or at_level >= c.level_max_steps:
-                    h, at_level = max(h - c.descend_step, 0.0), 0
-            else:  # at the paper: aim one step below it until contact
+                last_level = h <= c.final_level + 1e-9
+                tol = c.final_level_tol if last_level else c.level_tol
+                max_steps = c.final_level_steps if last_level else c.level_max_steps
+                if k == 0 or e_xy <= tol or at_level >= max_steps:
+                    at_level = 0  # after the final level: to the paper
+                    h = 0.0 if last_level else max(h - c.descend_step, c.final_level)
+            else:  # at or below the paper without contact: aim one step below it until contact
                 h = -c.descend_step
-            last_drop = h_prev - h
-            if self.dither is not None:  # every joint above `contact_level`, none from there down (see module doc)
-                self.dither.scale = 0.0 if h <= c.contact_level + 1e-9 else 1.0
+            # below the paper the level stays while the feedback keeps pushing: expect a full step's drop again
+            last_drop = h_prev - h if h < h_prev - 1e-9 else (c.descend_step if h <= 1e-9 else 0.0)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
+            self._descent_dither(h, theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
+            h_cmd = h
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:
@@ -536,7 +583,14 @@ class StampRoutine:
         if self.dither is not None:  # a dither in contact would slide the stamp over the paper
             self.dither.enabled = False
         l_contact = state.length_ref.copy()
-        theta_surface = self._solve(self.targets.x_place, theta_ref)
+        # The press aims `press_depth` below the paper, counted from the last descent command when it aimed at or
+        # below the paper, else (contact seen on a level above it) from the measured face height: a contact read a
+        # little above the paper still presses.
+        if h_cmd <= 1e-9:
+            z_contact = max(h_cmd, -c.press_depth)
+        else:
+            z_contact = 0.0 if m.x_face is None else float(np.clip(m.x_face[2] - surface, 0.0, c.contact_level))
+        theta_surface = self._solve(self.targets.x_place + np.array([0.0, 0.0, z_contact]), theta_ref)
         l_surface = self.geo.motor_lengths(theta_surface)
         x_press = self.targets.x_place - np.array([0.0, 0.0, c.press_depth])
         r = np.deg2rad(c.rock_deg)

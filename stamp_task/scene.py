@@ -80,7 +80,10 @@ class SceneConfig:
     Markers: `dictionary`; desk marker `desk_marker_id` of side `desk_marker_size` at `desk_marker_xy`;
     hand board ids `hand_board_ids` (top-left, top-right, bottom-left, bottom-right) of side
     `hand_marker_size` with `hand_marker_gap` between them. `show_hand_board=False` hides the board.
-    Stamp: cylinder `stamp_radius`, `stamp_length` [m] across the forearm on the palm side.
+    Stamp: cylinder `stamp_radius`, `stamp_length` [m] across the forearm on the palm side. The face is fixed to
+    the hand unless `stamp_gimbal_stiffness` [N·m/rad] is set: then it is a light plate on two spring hinges
+    (hand y and z, ±`stamp_gimbal_range_deg`) `stamp_gimbal_height` [m] above the face centre, which lets it lie
+    flat on the paper when the wristless arm arrives tilted.
     ChArUco jig (`charuco=True`): a mocap board for calibration, `charuco_squares` (x, y) of
     `charuco_square` with markers `charuco_marker` [m] from `charuco_dictionary`.
     """
@@ -109,6 +112,9 @@ class SceneConfig:
     stamp_radius: float = 0.015
     stamp_length: float = 0.08
     stamp_sphere_pitch: float = 0.003
+    stamp_gimbal_stiffness: float | None = None
+    stamp_gimbal_range_deg: float = 20.0
+    stamp_gimbal_height: float = 0.005
     charuco: bool = False
     charuco_squares: tuple[int, int] = (8, 6)
     charuco_square: float = 0.05
@@ -126,6 +132,14 @@ class SceneConfig:
             )
         aruco_dictionary(self.dictionary)
         aruco_dictionary(self.charuco_dictionary)
+        k = self.stamp_gimbal_stiffness
+        if k is not None and not (
+            np.isfinite(k) and k > 0 and 0 < self.stamp_gimbal_range_deg < 90 and self.stamp_gimbal_height >= 0
+        ):
+            raise ValueError(
+                "the stamp gimbal needs stiffness > 0 N·m/rad, a range in (0, 90) deg and a height >= 0 m, got "
+                f"{k}, {self.stamp_gimbal_range_deg}, {self.stamp_gimbal_height}"
+            )
 
     @property
     def hand_marker_centers(self) -> np.ndarray:
@@ -259,7 +273,36 @@ class StampScene:
             rgba=[0.15, 0.15, 0.55, 1],
             **massless,
         )
-        hand.add_site(name="stamp_face", pos=list(fc))
+        face_parent, face_origin = hand, np.asarray(fc, float)
+        if c.stamp_gimbal_stiffness is not None:
+            # Self-aligning face: a light plate on two spring-loaded hinges (hand y and z) `stamp_gimbal_height`
+            # above the face centre, like the foam cushion of a rubber stamp or a compliant grip.
+            pivot = face_origin + np.array([c.stamp_gimbal_height, 0.0, 0.0])
+            face_parent = hand.add_body(
+                name="stamp_face_plate",
+                pos=list(pivot),
+                mass=0.005,
+                ipos=[-c.stamp_gimbal_height, 0.0, 0.0],  # centre of mass at the face centre
+                inertia=[1e-7, 1e-7, 1e-7],
+                explicitinertial=True,
+            )
+            armature = 1e-4
+            # joint ranges are in the spec's angle unit (the arm's MJCF compiles in degrees)
+            limit = c.stamp_gimbal_range_deg if spec.compiler.degree else np.deg2rad(c.stamp_gimbal_range_deg)
+            for axis_name, axis in (("y", [0.0, 1.0, 0.0]), ("z", [0.0, 0.0, 1.0])):
+                face_parent.add_joint(
+                    name=f"stamp_gimbal_{axis_name}",
+                    type=mujoco.mjtJoint.mjJNT_HINGE,
+                    axis=axis,
+                    stiffness=c.stamp_gimbal_stiffness,
+                    damping=2.0 * np.sqrt(c.stamp_gimbal_stiffness * armature),
+                    armature=armature,
+                    limited=True,
+                    range=[-limit, limit],
+                )
+            face_origin = face_origin - pivot
+        face_parent.add_site(name="stamp_face", pos=list(face_origin))
+        fc = face_origin
         # Stamp face: a grid of small spheres (hidden group 3), the only arm geoms that collide.
         r_s = 0.001
         n = int(np.floor(c.stamp_radius / c.stamp_sphere_pitch))
@@ -268,7 +311,7 @@ class StampScene:
                 u, v = i * c.stamp_sphere_pitch, j * c.stamp_sphere_pitch
                 if u * u + v * v > (c.stamp_radius - r_s) ** 2:
                     continue
-                hand.add_geom(
+                face_parent.add_geom(
                     name=f"stamp_face_{i + n}_{j + n}",
                     type=mujoco.mjtGeom.mjGEOM_SPHERE,
                     size=[r_s, 0, 0],

@@ -55,6 +55,7 @@ def summarise_run(metrics: dict) -> dict:
         "imprint_peak_force_N": imp["peak_force_N"],
         "imprint_coverage": imp["coverage"],
         "imprint_goal_met": imp.get("goal_met"),
+        "imprint_smear_mm": imp.get("smear_mm"),
         "stray_contact_s": (imp.get("stray_marks") or {}).get("contact_s"),
         "stray_max_distance_mm": (imp.get("stray_marks") or {}).get("max_distance_mm"),
         "aborted": metrics["aborted"],
@@ -120,9 +121,11 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    from stamp_task.cli import GIMBAL_HELP, TaskConfig, run_task
+
+    p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     args = p.parse_args(argv)
     from calibration.cli import CalibrateConfig, run_calibration
-    from stamp_task.cli import TaskConfig, run_task
 
     t0 = time.perf_counter()
     try:
@@ -138,6 +141,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 learning=not args.no_learning,
                 variant=args.variant,
                 dither_deg=args.dither_deg,
+                stamp_gimbal=args.stamp_gimbal,
                 width=args.width,
                 height=args.height,
             )

@@ -137,6 +137,13 @@ class StampIK:
         Ja = -pin.skew(a) @ Jw  # d(a) = ω × a
         return M.translation + r_face, a, Jp, Ja
 
+    def pose_jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """(5, 5) Jacobian at θ [rad] of the five IK constraints for a vertical axis: face centre x, y, z [m] and the
+        axis' x, y components; its inverse gives the joint direction [rad/m] that moves the face along one body
+        axis with the others and the tilt held (first order)."""
+        _, _, Jp, Ja = self._face_and_jacobians(np.asarray(theta, float))
+        return np.vstack([Jp, Ja[:2]])
+
     def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
         p, a, Jp, Ja = self._face_and_jacobians(theta)
         # Axis constraint: the two components of a orthogonal to the desired axis.

@@ -201,14 +201,43 @@ def test_imprint_goal_needs_the_centre_and_a_firm_full_face_press():
 
     n = 69
     base = ImprintResult(
-        np.zeros(3), 0.0015, 0.0015, 20.0, 15.0, 0.6, np.ones(n, bool), np.ones(n), np.zeros((n, 2)), 6, 6
+        np.zeros(3), 0.0015, 0.0015, 20.0, 15.0, 0.6, np.ones(n, bool), np.ones(n), np.zeros((n, 2)), 6, 6, None, 0.001
     )
     assert base.goal_met and base.to_metrics()["goal_met"] is True
     assert not dataclasses.replace(base, coverage=0.03).goal_met  # an edge print
     assert not dataclasses.replace(base, peak_force=5.0).goal_met  # not firm
     assert not dataclasses.replace(base, center_error=0.0025).goal_met
     assert not dataclasses.replace(base, center=None, center_error=None).goal_met
-    assert base.to_metrics()["goal"] == {"center_error_mm": 2.0, "min_coverage": 0.5, "min_peak_force_N": 10.0}
+    assert not dataclasses.replace(base, smear=0.015).goal_met  # slid over the paper: its mean may still be close
+    assert base.to_metrics()["goal"] == {
+        "center_error_mm": 2.0,
+        "min_coverage": 0.5,
+        "min_peak_force_N": 10.0,
+        "max_smear_mm": 2.0,
+    }
+
+
+def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
+    """Two samples in which sphere 0 touched 5 mm apart (and sphere 1 once): smear 5 mm; the centre is the mean of
+    the spheres' mean contact points."""
+    from calibration.transforms import invert
+    from stamp_task.imprint import ImprintSample
+    from stamp_task.routine import _T_world_body
+
+    arm, _, _ = scene_arm
+    rec = ImprintRecorder(arm.model, arm.data, invert(_T_world_body(arm.model, arm.data)))
+    n = rec.sphere_ids.size
+    x_place = np.array([0.26, 0.0, -0.3595])
+    for dx, both in ((0.0, True), (0.005, False)):
+        force, pos = np.zeros(n), np.full((n, 3), np.nan)
+        force[0], pos[0] = 10.0, x_place + np.array([dx, 0.0, 0.0])
+        if both:
+            force[1], pos[1] = 10.0, x_place + np.array([0.0, 0.003, 0.0])
+        rec.samples.append(ImprintSample(float(force.sum()), force, pos))
+    r = rec.result(x_place)
+    assert r.smear == pytest.approx(0.005) and r.to_metrics()["smear_mm"] == pytest.approx(5.0)
+    np.testing.assert_allclose(r.center[:2], x_place[:2] + np.array([0.00125, 0.0015]))
+    assert ImprintRecorder(arm.model, arm.data, rec.T_body_world).result(x_place).smear is None  # no samples
 
 
 def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
@@ -295,11 +324,14 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
 
 
-def test_descent_dither_moves_every_joint_and_stops_near_the_paper(scene_arm):
+def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_the_paper(scene_arm):
+    """Down to `contact_level` the dither moves every joint; from there to the last level above the paper its
+    swings move the face only horizontally (design model: no height or tilt change, first order); the commands
+    onto the paper and the press are plain."""
     from olfc.control.dither import DitherConfig, DitheredBody
 
     class _SpyDither(DitheredBody):
-        """Logs (enabled, scale, directions) of every settled command."""
+        """Logs (enabled, scale, directions, theta_hint) of every settled command."""
 
         def __init__(self, *a, **k):
             super().__init__(*a, **k)
@@ -307,7 +339,7 @@ def test_descent_dither_moves_every_joint_and_stops_near_the_paper(scene_arm):
 
         def command(self, length_ref, duration=3.0, settle=True):
             if settle:
-                self.log.append((self.enabled, self.scale, self.directions.copy()))
+                self.log.append((self.enabled, self.scale, self.directions.copy(), self.theta_hint.copy()))
             return super().command(length_ref, duration, settle)
 
     arm, geo, scene_cfg = scene_arm
@@ -316,18 +348,51 @@ def test_descent_dither_moves_every_joint_and_stops_near_the_paper(scene_arm):
     body = _SpyDither(counter, geo, DitherConfig(cycles=2))
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: False)
-    cfg = RoutineConfig(approach_steps=2, descend_max_steps=7, rock_cycles=0)
+    cfg = RoutineConfig(approach_steps=2, descend_max_steps=14, rock_cycles=0)
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted
-    dithered = sum(1 for on, sc, _ in body.log if on and sc > 0)
+    heights = [r.height_true for r in result.steps if r.phase == "descend"]
+    every = [e for e in body.log if e[0] and e[1] > 0 and np.array_equal(e[2], np.eye(5))]
+    horizontal = [e for e in body.log if e[0] and e[1] > 0 and not np.array_equal(e[2], np.eye(5))]
     approach_cmds = sum(1 for r in result.steps if r.phase == "approach" and r.commanded)
     # 5 waypoints + the approach commands, then at least the 40, 30 and 20 mm levels of the descent
-    assert dithered >= len(WAYPOINTS_DEG) + approach_cmds + 3, (dithered, approach_cmds)
-    assert all(np.array_equal(d, np.eye(5)) for on, sc, d in body.log if on and sc > 0)  # every joint
-    assert any(on and sc == 0.0 for on, sc, _ in body.log)  # from the contact level down: no dither
-    assert any(not on for on, _, _ in body.log)  # press: off
+    assert len(every) >= len(WAYPOINTS_DEG) + approach_cmds + 3, (len(every), approach_cmds)
+    assert horizontal, "no horizontal dither at the last level"
+    for _, _, d, theta in horizontal:
+        moved = ik.pose_jacobian(theta) @ d.T  # (5, 2): face x, y, z and axis x, y per unit swing
+        assert np.allclose(moved[2:], 0.0, atol=1e-9)
+        np.testing.assert_allclose(np.abs(moved[:2]), cfg.level_swing / body.config.amplitude * np.eye(2), atol=1e-9)
+    assert any(on and sc == 0.0 for on, sc, _, _ in body.log), heights  # onto the paper: plain
+    assert any(not on for on, _, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
+    np.testing.assert_allclose(body.theta_hint, routine.theta_ref)
+
+
+def test_a_stall_high_above_the_paper_is_not_contact(scene_arm):
+    """A vision face height that does not change (friction holding the arm) 20 mm above the paper is no contact:
+    the descent goes on to its step limit; 2 mm above the paper it is contact (measured height)."""
+    arm, geo, scene_cfg = scene_arm
+    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+
+    class _FrozenView:
+        def __init__(self, height):
+            self.x_face = t.x_place + np.array([0.0, 0.0, height])
+
+        def measure(self, state):
+            return Measurement(np.deg2rad([50.0, -5.0, -25.0, -120.0, 30.0]), "", self.x_face.copy())
+
+    for height, contact in ((0.020, None), (0.002, "measured face")):
+        arm.reset()
+        cfg = RoutineConfig(approach_steps=1, descend_max_steps=9, rock_cycles=0, relief_tension=1e9)
+        result = _routine(arm, geo, scene_cfg, _FrozenView(height), _StepController(geo), cfg).run(waypoints=False)
+        if contact is None:
+            assert result.contact_step is None and "no contact" in result.contact_reason, result.contact_reason
+            assert sum(1 for r in result.steps if r.phase == "descend") == cfg.descend_max_steps
+        else:
+            assert result.contact_step is not None and result.contact_reason.startswith(contact)
+    with pytest.raises(OlfcError, match="final_level"):
+        RoutineConfig(final_level=0.0)
 
 
 @pytest.mark.parametrize(("offset_mm", "gain"), [(5.0, 0.5), (20.0, 1.0)])

@@ -10,6 +10,7 @@ from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
 from stamp_task.cli import command_posture
 from stamp_task.estimation import JointEstimator
+from stamp_task.routine import WAYPOINTS_DEG
 from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
 from stamp_task.truth import true_intrinsics, true_site_pose, true_T_body_camera, true_T_world_camera
 from stamp_task.vision import MarkerTracker, SceneCamera
@@ -100,3 +101,31 @@ def test_board_position_precise_near_the_approach_pose():
     camera.close()
     assert len(errors) >= 5
     assert np.median(errors) < 0.0025 and max(errors) < 0.0045, np.round(np.array(errors) * 1e3, 2)
+
+
+def test_gimbal_mount_puts_the_face_on_two_spring_hinges():
+    """With `stamp_gimbal_stiffness` the face spheres sit on a plate hinged to the hand (y and z, ±20°, the given
+    stiffness); the springs hold it within 0.5° of the rigid orientation at the approach posture (no contact); the
+    default scene has no such plate."""
+    cfg = SceneConfig(width=64, height=48, stamp_gimbal_stiffness=0.3)
+    arm = SimulatedArm(SimArmConfig(), seed=0, extend=StampScene(cfg).extend)
+    m = arm.model
+    plate, hand = m.body("stamp_face_plate").id, m.body("hand").id
+    assert m.body_parentid[plate] == hand
+    for name in ("stamp_gimbal_y", "stamp_gimbal_z"):
+        j = m.joint(name)
+        assert j.bodyid[0] == plate and m.jnt_stiffness[j.id] == pytest.approx(0.3)
+        np.testing.assert_allclose(m.jnt_range[j.id], np.deg2rad([-20.0, 20.0]))
+    faces = [i for i in range(m.ngeom) if m.geom(i).name.startswith("stamp_face_")]
+    assert len(faces) == 69 and all(m.geom_bodyid[i] == plate for i in faces)
+    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    for deg in (*WAYPOINTS_DEG, (41.9, -5.1, -29.5, -110.1, 37.9)):  # over the desk to the approach pose
+        command_posture(arm, geo, np.deg2rad(deg))
+    assert arm.data.ncon == 0
+    R = arm.data.xmat[hand].reshape(3, 3).T @ arm.data.xmat[plate].reshape(3, 3)
+    assert np.rad2deg(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 0.5
+    rigid = SimulatedArm(SimArmConfig(), seed=0, extend=StampScene(SceneConfig(width=64, height=48)).extend)
+    with pytest.raises(KeyError):
+        rigid.model.body("stamp_face_plate")
+    with pytest.raises(ValueError, match="gimbal"):
+        SceneConfig(stamp_gimbal_stiffness=-1.0)

@@ -15,6 +15,7 @@ def _metrics(before, after, center=1.5):
         "coverage": 0.5,
         "stray_marks": stray,
         "goal_met": False,
+        "smear_mm": 3.0,
     }
     return {
         "before": {"position_error_mm": before},
@@ -31,7 +32,7 @@ def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
     assert row["final_after_mm"] == pytest.approx(5.0) and row["final_before_mm"] == pytest.approx(10.0)
     assert row["fraction_steps_after_le_before"] == pytest.approx(1.0)
     assert row["stray_contact_s"] == 0.5 and row["stray_max_distance_mm"] == 30.0
-    assert row["imprint_goal_met"] is False
+    assert row["imprint_goal_met"] is False and row["imprint_smear_mm"] == 3.0
 
 
 def test_summary_counts_steps_where_after_is_worse_and_skips_holds():
