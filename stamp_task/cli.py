@@ -254,7 +254,7 @@ class TaskConfig:
     variant: str = "B"
     slack_takeup: bool = False
     dither_deg: float = 10.0
-    stamp_gimbal: float = 0.0
+    stamp_gimbal: float = 0.3
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS

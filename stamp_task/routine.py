@@ -85,7 +85,8 @@ class RoutineConfig:
     exceeds it;
     level_swing: horizontal swing [m] of the dither from `contact_level` down (0 = plain commands there);
     final_level: height [m] of the last level above the paper; final_level_tol / final_level_steps: horizontal
-    tolerance and step limit there (the other levels: level_tol / level_max_steps);
+    tolerance and step limit there (the other levels: level_tol / level_max_steps); touchdown_depth: the first
+    command after the final level aims this far below the paper (then `descend_step` below it until contact);
     press_depth: commanded depth below the paper (see the module doc); rock_deg: rocking tilt [deg]; rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     slack_tension / slack_step: slack take-up of the guard in free space (None = off, the default: it made the
@@ -112,6 +113,7 @@ class RoutineConfig:
     level_swing: float = 0.010
     final_level: float = 0.010
     final_level_tol: float = 0.002
+    touchdown_depth: float = 0.0
     final_level_steps: int = 4
     contact_tension: float = 600.0
     press_depth: float = 0.010
@@ -562,8 +564,8 @@ class StampRoutine:
                 tol = c.final_level_tol if last_level else c.level_tol
                 max_steps = c.final_level_steps if last_level else c.level_max_steps
                 if k == 0 or e_xy <= tol or at_level >= max_steps:
-                    at_level = 0  # after the final level: to the paper
-                    h = 0.0 if last_level else max(h - c.descend_step, c.final_level)
+                    at_level = 0  # after the final level: onto the paper
+                    h = -c.touchdown_depth if last_level else max(h - c.descend_step, c.final_level)
             else:  # at or below the paper without contact: aim one step below it until contact
                 h = -c.descend_step
             # below the paper the level stays while the feedback keeps pushing: expect a full step's drop again
