@@ -306,7 +306,8 @@ def test_short_end_to_end(tmp_path):
         curve = saved[key]["position_error_mm"]
         assert 1 <= len(curve) <= cfg.approach_steps + 1
         assert all(v is None or v >= 0 for v in curve)
-    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage", "stray_marks"}
+    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage", "stray_marks", "smear_mm"}
+    assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
     assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
     assert set(saved["after"]["imprint"]["stray_marks"]) == {
         "contact_s",
@@ -322,6 +323,7 @@ def test_short_end_to_end(tmp_path):
     # bad input: one-line error, exit 2
     assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
 
 
 def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_the_paper(scene_arm):
