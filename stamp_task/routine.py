@@ -106,10 +106,10 @@ class RoutineConfig:
     descend_max_steps: int = 16
     level_tol: float = 0.004
     level_max_steps: int = 2
-    contact_margin: float = 0.003
+    contact_margin: float = 0.005
     contact_level: float = 0.01
     stall_fraction: float = 0.3
-    stall_margin: float = 0.004
+    stall_margin: float = 0.006
     level_swing: float = 0.010
     final_level: float = 0.010
     final_level_tol: float = 0.002
