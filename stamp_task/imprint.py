@@ -31,7 +31,8 @@ __all__ = [
 ]
 
 #: The stamp task's goal: imprint centre within 2 mm of x_place with a firm press. "Firm" is read here as at
-#: least half of the face touching (an edge print of a tilted stamp is not an imprint) with a peak of ≥ 10 N.
+#: least half of the face touching (an edge print of a tilted stamp is not an imprint) with a peak of ≥ 10 N,
+#: and the print as placed only if the face slid at most 2 mm on the paper during the press (smear).
 GOAL_CENTER_M = 0.002
 GOAL_MIN_COVERAGE = 0.5
 GOAL_MIN_PEAK_FORCE_N = 10.0

@@ -374,8 +374,8 @@ class StampRoutine:
             self.dither.directions, self.dither.scale = np.eye(5), 1.0
             self.dither.theta_hint = self.theta_ref
             return
-        J = self.ik.pose_jacobian(theta_ref)
-        if h <= 1e-9 or c.level_swing <= 0 or np.linalg.cond(J) > 1e3:
+        J = None if h <= 1e-9 or c.level_swing <= 0 else self.ik.pose_jacobian(theta_ref)
+        if J is None or np.linalg.cond(J) > 1e3:
             self.dither.scale = 0.0
             return
         J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)

@@ -2,7 +2,8 @@
 
 `StampScene(config).extend` is passed to `olfc.sim.SimulatedArm(extend=...)`: it adds the scene to
 the true-body MjSpec before compiling. Everything attached to the arm is massless (mass = 0 geoms on
-bodies whose inertia the design sets explicitly), so the arm's physics is unchanged. Only the stamp
+bodies whose inertia the design sets explicitly), so the arm's physics is unchanged; the one exception is the
+optional self-aligning face plate (`stamp_gimbal_stiffness`: 5 g on two passive spring hinges). Only the stamp
 face (a grid of small spheres, hidden group 3) collides, with the desk and the paper.
 
 Frames: torso frame = world frame at the shoulder centre, x forward, y left, z up. Units: m, rad.
@@ -258,12 +259,43 @@ class StampScene:
         )
         spec.worldbody.add_site(name=DESK_MARKER_SITE, pos=[c.desk_marker_xy[0], c.desk_marker_xy[1], z + _HALF_THICK])
 
+    def _face_mount(self, spec: mujoco.MjSpec, hand, face_center_hand: np.ndarray):
+        """The body that carries the stamp face and the face centre [m] in its frame: the hand itself, or with
+        `stamp_gimbal_stiffness` a light plate on two spring hinges (hand y and z) `stamp_gimbal_height` above the
+        face centre, like the foam cushion of a rubber stamp or a compliant grip."""
+        c = self.config
+        if c.stamp_gimbal_stiffness is None:
+            return hand, face_center_hand
+        pivot = face_center_hand + np.array([c.stamp_gimbal_height, 0.0, 0.0])
+        plate = hand.add_body(
+            name="stamp_face_plate",
+            pos=list(pivot),
+            mass=0.005,
+            ipos=[-c.stamp_gimbal_height, 0.0, 0.0],  # centre of mass at the face centre
+            inertia=[1e-7, 1e-7, 1e-7],
+            explicitinertial=True,
+        )
+        armature = 1e-4
+        # joint ranges are in the spec's angle unit (the arm's MJCF compiles in degrees)
+        limit = c.stamp_gimbal_range_deg if spec.compiler.degree else np.deg2rad(c.stamp_gimbal_range_deg)
+        for axis_name, axis in (("y", [0.0, 1.0, 0.0]), ("z", [0.0, 0.0, 1.0])):
+            plate.add_joint(
+                name=f"stamp_gimbal_{axis_name}",
+                type=mujoco.mjtJoint.mjJNT_HINGE,
+                axis=axis,
+                stiffness=c.stamp_gimbal_stiffness,
+                damping=2.0 * np.sqrt(c.stamp_gimbal_stiffness * armature),
+                armature=armature,
+                limited=True,
+                range=[-limit, limit],
+            )
+        return plate, face_center_hand - pivot
+
     def _add_hand(self, spec: mujoco.MjSpec) -> None:
         c = self.config
         hand = spec.body("hand")
         massless = {"mass": 0.0, "contype": 0, "conaffinity": 0}
         # Stamp: a handle cylinder across the forearm (hand x axis) on the palm side (hand -x).
-        fc = c.stamp_face_center_hand
         hand.add_geom(
             name="stamp_body",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -273,36 +305,8 @@ class StampScene:
             rgba=[0.15, 0.15, 0.55, 1],
             **massless,
         )
-        face_parent, face_origin = hand, np.asarray(fc, float)
-        if c.stamp_gimbal_stiffness is not None:
-            # Self-aligning face: a light plate on two spring-loaded hinges (hand y and z) `stamp_gimbal_height`
-            # above the face centre, like the foam cushion of a rubber stamp or a compliant grip.
-            pivot = face_origin + np.array([c.stamp_gimbal_height, 0.0, 0.0])
-            face_parent = hand.add_body(
-                name="stamp_face_plate",
-                pos=list(pivot),
-                mass=0.005,
-                ipos=[-c.stamp_gimbal_height, 0.0, 0.0],  # centre of mass at the face centre
-                inertia=[1e-7, 1e-7, 1e-7],
-                explicitinertial=True,
-            )
-            armature = 1e-4
-            # joint ranges are in the spec's angle unit (the arm's MJCF compiles in degrees)
-            limit = c.stamp_gimbal_range_deg if spec.compiler.degree else np.deg2rad(c.stamp_gimbal_range_deg)
-            for axis_name, axis in (("y", [0.0, 1.0, 0.0]), ("z", [0.0, 0.0, 1.0])):
-                face_parent.add_joint(
-                    name=f"stamp_gimbal_{axis_name}",
-                    type=mujoco.mjtJoint.mjJNT_HINGE,
-                    axis=axis,
-                    stiffness=c.stamp_gimbal_stiffness,
-                    damping=2.0 * np.sqrt(c.stamp_gimbal_stiffness * armature),
-                    armature=armature,
-                    limited=True,
-                    range=[-limit, limit],
-                )
-            face_origin = face_origin - pivot
-        face_parent.add_site(name="stamp_face", pos=list(face_origin))
-        fc = face_origin
+        face_parent, fc = self._face_mount(spec, hand, np.asarray(c.stamp_face_center_hand, float))
+        face_parent.add_site(name="stamp_face", pos=list(fc))
         # Stamp face: a grid of small spheres (hidden group 3), the only arm geoms that collide.
         r_s = 0.001
         n = int(np.floor(c.stamp_radius / c.stamp_sphere_pitch))

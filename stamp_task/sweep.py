@@ -4,8 +4,8 @@ One `stamp-task` run is one sample of a chaotic process (stick-slip in the joint
 lands), so a single imprint or error curve says little. The sweep runs the task for every (body seed,
 marker offset) pair, each with its own calibration, and reports per run and as medians: the approach
 error summed over the steps before and after learning, the fraction of steps where after ≤ before, the
-final approach errors, the imprint (centre error [mm], peak force [N], coverage) and the stray marks (face–paper
-contact before the press: time [s], farthest point from x_place [mm]). Units: mm, N, s.
+final approach errors, the imprint (centre error [mm], peak force [N], coverage, smear [mm]) and the stray
+marks (face–paper contact before the press: time [s], farthest point from x_place [mm]). Units: mm, N, s.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def summarise_run(metrics: dict) -> dict:
     before = metrics["before"]["position_error_mm"]
     after = metrics["after"]["position_error_mm"] if metrics.get("after") else []
     n = max(len(before), len(after))
-    b, a = _pad(before, n), _pad(after, n) if after else None
+    b, a = _padded_curves(metrics, n)
     imp = metrics["imprint"]
     row = {
         "approach_sum_before_mm": float(np.nansum(b)),

@@ -124,8 +124,9 @@ def build_true_model(
 ) -> mujoco.MjModel:
     """Compile the true body: the design with seeded errors, muscle law, friction and scenario.
 
-    `extend(spec)` may add a scene around the arm (camera, desk, markers, massless attachments)
-    before compiling; it must not change the arm's joints, tendons or masses.
+    `extend(spec)` may add a scene around the arm (camera, desk, markers, massless attachments, light passive
+    attachments such as the stamp's sprung face plate) before compiling; it must not change the arm's own joints,
+    tendons or masses.
     """
     spec = mujoco.MjSpec.from_file(str(design))
     rng = np.random.default_rng(config.body_seed)
