@@ -66,6 +66,9 @@ def summarise_run(metrics: dict) -> dict:
             approach_sum_after_mm=float(np.nansum(a)),
             final_after_mm=float(a[-1]),
             fraction_steps_after_le_before=float(np.mean(a[1:][ok] <= b[1:][ok])) if ok.any() else None,
+            # how far the after curve rises above the before curve where it does (0 = never): a crossing of
+            # 1-2 mm at the 3 mm tolerance is within the vision error, one of 6 mm is not
+            max_after_above_before_mm=float(max(0.0, np.max(a[1:][ok] - b[1:][ok]))) if ok.any() else None,
         )
     return row
 

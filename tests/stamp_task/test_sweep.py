@@ -31,6 +31,7 @@ def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
     assert row["approach_sum_after_mm"] == pytest.approx(80.0 + 5.0 * 3)  # the converged value is held
     assert row["final_after_mm"] == pytest.approx(5.0) and row["final_before_mm"] == pytest.approx(10.0)
     assert row["fraction_steps_after_le_before"] == pytest.approx(1.0)
+    assert row["max_after_above_before_mm"] == 0.0
     assert row["stray_contact_s"] == 0.5 and row["stray_max_distance_mm"] == 30.0
     assert row["imprint_goal_met"] is False and row["imprint_smear_mm"] == 3.0
 
@@ -38,6 +39,7 @@ def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
 def test_summary_counts_steps_where_after_is_worse_and_skips_holds():
     row = summarise_run(_metrics([80.0, 40.0, None, 10.0], [80.0, 50.0, 30.0, 5.0], center=None))
     assert row["fraction_steps_after_le_before"] == pytest.approx(0.5)  # step 2 is a hold in before: skipped
+    assert row["max_after_above_before_mm"] == pytest.approx(10.0)  # step 1: 50 against 40 mm
     assert row["imprint_center_error_mm"] is None
     assert "approach_sum_after_mm" not in summarise_run(_metrics([80.0, 40.0], None))
 
