@@ -491,6 +491,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     before, msgs = summary(res_b, imp_b, wall_b)
     learning = None
     if config.learning:
+        learning_cfg = LearningConfig(config.episodes, config.trials)
         lsum = run_learning_phase(
             plant,
             geo,
@@ -501,11 +502,14 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             targets.x_ref,
             routine_b.theta_ref,
             rng,
-            LearningConfig(config.episodes, config.trials),
+            learning_cfg,
             on_progress,
             start_posture=np.deg2rad(WAYPOINTS_DEG[-1]),
         )
-        learning = dataclasses.asdict(lsum)
+        learning = dataclasses.asdict(lsum) | {
+            "target_offset_mm": [1e3 * v for v in learning_cfg.target_offset],
+            "target_box_mm": [1e3 * v for v in learning_cfg.target_box],
+        }
         _, res_a, imp_a, wall_a = run_once("after")
         after, msgs_a = summary(res_a, imp_a, wall_a)
         msgs += msgs_a

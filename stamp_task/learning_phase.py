@@ -2,7 +2,9 @@
 
 `n_episodes` episodes of `n_trials` feedback steps each: the stamp is moved (feed-forward, through the
 guard) to a random start 40–60 mm from x_ref, then Type B steps toward a random near-stamp target
-(x_ref ± `target_box` [m], stamp axis vertical) with the learner on. θ_cur comes from the same source as
+(x_ref + `target_offset` ± `target_box` [m], stamp axis vertical) with the learner on. The default box is centred
+25 mm below x_ref, so the goals lie 5–45 mm above the paper: the network learns the body where the descent works,
+not only around x_ref (see the README for what that changed). θ_cur comes from the same source as
 the routine (vision θ_est or joint sensors); a step without a valid estimate issues no command and
 is not learned. Units m, rad.
 """
@@ -19,12 +21,13 @@ from olfc.control.safety import SafetyGuard
 from olfc.errors import OlfcError
 from stamp_task.targets import StampIK
 
-__all__ = ["LearningConfig", "LearningSummary", "run_learning_phase"]
+__all__ = ["LearningConfig", "LearningSummary", "learning_goal", "run_learning_phase"]
 
 
 @dataclass(frozen=True)
 class LearningConfig:
-    """Episodes, trials per episode, target box half-widths (x, y, z) [m], start distance range [m]; a fraction
+    """Episodes, trials per episode, target box half-widths (x, y, z) [m] around x_ref + `target_offset` [m] (body
+    frame), start distance range [m]; a fraction
     `waypoint_fraction` of the episodes starts instead at the routine's last waypoint posture (`start_posture`)
     and aims at x_ref itself, so the first, large approach step of the task is among the learned transitions.
     relief_tension / slack_tension / slack_step: co-contraction relief and slack take-up, as in the routine."""
@@ -37,10 +40,22 @@ class LearningConfig:
     slack_tension: float | None = None
     slack_step: float = 0.002
     waypoint_fraction: float = 0.5
+    target_offset: tuple[float, float, float] = (0.0, 0.0, -0.025)
 
     def __post_init__(self) -> None:
         if self.n_episodes < 0 or self.n_trials < 1:
             raise OlfcError(f"learning needs n_episodes >= 0 and n_trials >= 1, got {self.n_episodes}, {self.n_trials}")
+        if len(self.target_offset) != 3 or not np.all(np.isfinite(self.target_offset)):
+            raise OlfcError(f"target_offset must be 3 finite coordinates [m], got {self.target_offset}")
+        if len(self.target_box) != 3 or not np.all(np.asarray(self.target_box) >= 0):
+            raise OlfcError(f"target_box must be 3 half-widths >= 0 m, got {self.target_box}")
+
+
+def learning_goal(x_ref: np.ndarray, rng: np.random.Generator, config: LearningConfig) -> np.ndarray:
+    """A random goal [m] (3,) for one learning episode: uniform in the box `config.target_box` (half-widths) around
+    x_ref + `config.target_offset` (body frame)."""
+    box = np.asarray(config.target_box, float)
+    return np.asarray(x_ref, float) + np.asarray(config.target_offset, float) + rng.uniform(-box, box)
 
 
 @dataclass(frozen=True)
@@ -80,13 +95,12 @@ def run_learning_phase(
     finals: list[float] = []
     state = arm.state()
 
-    box = np.asarray(cfg.target_box, float)
     for ep in range(cfg.n_episodes):
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
         d[2] = abs(d[2])  # starts above or level with x_ref (never toward the desk)
         x_start = x_ref + rng.uniform(*cfg.start_distance) * d
-        x_goal = x_ref + rng.uniform(-box, box)
+        x_goal = learning_goal(x_ref, rng, cfg)
         from_waypoint = start_posture is not None and rng.uniform() < cfg.waypoint_fraction
         if from_waypoint:
             x_goal = np.asarray(x_ref, float)
