@@ -27,9 +27,9 @@ __all__ = ["LearningConfig", "LearningSummary", "learning_goal", "run_learning_p
 @dataclass(frozen=True)
 class LearningConfig:
     """Episodes, trials per episode, target box half-widths (x, y, z) [m] around x_ref + `target_offset` [m] (body
-    frame), start distance range [m]; a fraction
-    `waypoint_fraction` of the episodes starts instead at the routine's last waypoint posture (`start_posture`)
-    and aims at x_ref itself, so the first, large approach step of the task is among the learned transitions.
+    frame), start distance range [m]; a fraction `waypoint_fraction` of the episodes starts instead at the routine's
+    last waypoint posture (`start_posture`) and aims at x_ref itself, so the first, large approach step of the task
+    is among the learned transitions.
     relief_tension / slack_tension / slack_step: co-contraction relief and slack take-up, as in the routine."""
 
     n_episodes: int = 10
