@@ -532,7 +532,6 @@ class StampRoutine:
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
-        h_cmd = h  # height of the last descent command
         at_level = self._holds = 0
         for k in range(c.descend_max_steps):
             if m.theta is None:
@@ -573,7 +572,6 @@ class StampRoutine:
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             self._descent_dither(h, theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
-            h_cmd = h
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:
@@ -588,8 +586,8 @@ class StampRoutine:
         # The press aims `press_depth` below the paper, counted from the last descent command when it aimed at or
         # below the paper, else (contact seen on a level above it) from the measured face height: a contact read a
         # little above the paper still presses.
-        if h_cmd <= 1e-9:
-            z_contact = max(h_cmd, -c.press_depth)
+        if h <= 1e-9:  # h: the height the last descent command aimed at (it changes only when a command is sent)
+            z_contact = max(h, -c.press_depth)
         else:
             z_contact = 0.0 if m.x_face is None else float(np.clip(m.x_face[2] - surface, 0.0, c.contact_level))
         theta_surface = self._solve(self.targets.x_place + np.array([0.0, 0.0, z_contact]), theta_ref)
