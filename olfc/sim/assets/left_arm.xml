@@ -74,8 +74,10 @@
               <site name="infra_i" pos="-0.010 0.040 -0.010"/>
               <site name="biceps_v" pos="0.028 0.000 -0.200"/>
               <site name="triceps_v" pos="-0.028 0.000 -0.200"/>
-              <site name="pron_o" pos="0.032 0.000 -0.250"/>
-              <site name="sup_o" pos="-0.032 0.000 -0.250"/>
+              <!-- forearm rotators from the epicondyles, which lie on the elbow-pitch axis: elbow flexion
+                   leaves their lengths unchanged, so they stay antagonists of E-y at every elbow angle -->
+              <site name="pron_o" pos="0.000 0.035 -0.280"/>
+              <site name="sup_o" pos="0.000 -0.035 -0.280"/>
               <!-- distal humerus (elbow): the triceps wraps around it in deep flexion -->
               <geom name="elbow_wrap" class="wrap" type="cylinder" pos="0 0 -0.28" zaxis="0 1 0" size="0.018 0.03"/>
               <site name="elbow_side_post" pos="-0.03 0 -0.28"/>
@@ -90,8 +92,8 @@
                   <inertial pos="0 0 -0.12" mass="1.2" diaginertia="0.0065 0.0065 0.0008"/>
                   <geom name="forearm_geom" class="bone" fromto="0 0 -0.02 0 0 -0.23" size="0.03" mass="0"/>
                   <site name="biceps_i" pos="0.020 0.000 -0.045"/>
-                  <site name="pron_i" pos="0.000 -0.032 -0.030"/>
-                  <site name="sup_i" pos="0.000 -0.032 -0.030"/>
+                  <site name="pron_i" pos="0.030 0.000 -0.030"/>
+                  <site name="sup_i" pos="0.030 0.000 -0.030"/>
                   <body name="hand" pos="0 0 -0.25">
                     <inertial pos="0 0 -0.03" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
                     <geom name="hand_geom" type="box" pos="0 0 -0.03" size="0.02 0.04 0.04" rgba="0.85 0.82 0.75 1" mass="0"/>
