@@ -227,6 +227,13 @@ def estimate_main(argv: list[str] | None = None) -> int:
     return 0
 
 
+PRESS_MODES = ("force", "offset")
+PRESS_HELP = (
+    "how the stamp presses once it touches: 'force' asks for the muscle tensions of a downward face force and "
+    "rocking moments (the face stays where it touched); 'offset' sends the design-model length change of a pose "
+    "10 mm below the paper, tilted +-3 deg (the earlier press: its model error slides the face) (default %(default)s)"
+)
+PRESS_FORCE_HELP = "face force [N] of the force press, 0-60 (default %(default)s)"
 GIMBAL_HELP = (
     "stiffness [N·m/rad] of the stamp face's self-aligning mount (two spring hinges, ±20 deg, like a stamp's foam "
     "cushion or a hand's grip); 0 = the face fixed rigidly to the forearm (default %(default)s)"
@@ -255,9 +262,16 @@ class TaskConfig:
     slack_takeup: bool = False
     dither_deg: float = 10.0
     stamp_gimbal: float = 0.3
+    press: str = "force"
+    press_force_n: float = 20.0
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
+
+        if self.press not in PRESS_MODES:
+            raise OlfcError(f"--press must be one of {PRESS_MODES}, got {self.press!r}")
+        if not 0.0 < self.press_force_n <= 60.0:
+            raise OlfcError(f"--press-force must be within (0, 60] N, got {self.press_force_n}")
 
         if not 0.0 <= self.stamp_gimbal <= 100.0:
             raise OlfcError(
@@ -391,7 +405,12 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             config.occlude_fraction,
             np.random.default_rng(config.seed + 7),
         )
-    routine_cfg = RoutineConfig(approach_steps=config.approach_steps, descend_max_steps=config.descend_max_steps)
+    routine_cfg = RoutineConfig(
+        approach_steps=config.approach_steps,
+        descend_max_steps=config.descend_max_steps,
+        press_mode=config.press,
+        press_force=config.press_force_n,
+    )
 
     handle = None
     if viewer:
@@ -650,6 +669,8 @@ def task_main(argv: list[str] | None = None) -> int:
         help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
     )
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
+    p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
+    p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     args = p.parse_args(argv)
     try:
         cfg = TaskConfig(
@@ -668,6 +689,8 @@ def task_main(argv: list[str] | None = None) -> int:
             slack_takeup=args.slack_takeup,
             dither_deg=args.dither_deg,
             stamp_gimbal=args.stamp_gimbal,
+            press=args.press,
+            press_force_n=args.press_force,
         )
         m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
     except (OlfcError, ValueError, OSError) as exc:

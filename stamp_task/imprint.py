@@ -77,8 +77,10 @@ class ImprintResult:
     `center_error` [m] horizontal distance from x_place; forces [N] over samples with contact; coverage:
     touched spheres / all face spheres; `touched` mask (n_spheres,); `face_xy` [m] contact xy per sphere;
     `stray`: the contacts before the press (None if they were not watched); `smear` [m]: the largest distance
-    between two contact points of one sphere over the samples (how far the face slid on the paper, or printed
-    twice, during the press; None without contact)."""
+    between two contact points of one sphere over the samples and the lift (how far the face slid on the paper, or
+    printed twice, during the press and on its way up; None without contact); `lift_contact_s` [s] of contact during
+    the lift and `lift_drag` [m], the farthest a sphere's lift contact lay from its press print (None: no lift
+    contact or the lift was not watched)."""
 
     center: np.ndarray | None
     center_error: float | None
@@ -93,6 +95,8 @@ class ImprintResult:
     samples_in_contact: int
     stray: StrayMarks | None = None
     smear: float | None = None
+    lift_contact_s: float = 0.0
+    lift_drag: float | None = None
 
     @property
     def goal_met(self) -> bool:
@@ -125,6 +129,8 @@ class ImprintResult:
             "samples": self.samples,
             "samples_in_contact": self.samples_in_contact,
             "smear_mm": mm(self.smear),
+            "lift_contact_s": self.lift_contact_s,
+            "lift_drag_mm": mm(self.lift_drag),
             "stray_marks": None if self.stray is None else self.stray.to_metrics(),
             "goal_met": self.goal_met,
             "goal": {
@@ -166,6 +172,9 @@ class ImprintRecorder:
         self._stray_max_dist = -1.0
         self._stray_peak = 0.0
         self.x_place: np.ndarray | None = None
+        self._lift: object | None = None  # the arm while the lift is watched
+        self._lift_s = 0.0
+        self._lift_points: list[tuple[int, np.ndarray]] = []  # (sphere index, contact xy [m]) during the lift
 
     # ------------------------------------------------------------------ stray marks (before the press)
     def watch(self, arm, x_place: np.ndarray, dithering=lambda: False) -> None:
@@ -180,11 +189,36 @@ class ImprintRecorder:
             arm.tick_observers.append(self._observe_tick)
 
     def unwatch(self) -> None:
+        """Stop watching (stray marks and the lift)."""
         if self._watching is not None:
             arm = self._watching[0]
             if self._observe_tick in arm.tick_observers:
                 arm.tick_observers.remove(self._observe_tick)
             self._watching = None
+        if self._lift is not None:
+            if self._observe_lift_tick in self._lift.tick_observers:
+                self._lift.tick_observers.remove(self._observe_lift_tick)
+            self._lift = None
+
+    def watch_lift(self, arm) -> None:
+        """Check every tick of `arm` for face–paper contact during the lift, until `unwatch()`: a face that drags over
+        the paper on its way up smears the print, so those contact points count in `smear` (and `lift_contact_s`)."""
+        if self._lift is None and hasattr(arm, "tick_observers"):
+            self._lift = arm
+            self._last_time = float(self.data.time)
+            if not np.isfinite(self._paper_top):
+                self._paper_top = float(self.data.geom_xpos[self.paper_id][2] + self.model.geom_size[self.paper_id][2])
+            arm.tick_observers.append(self._observe_lift_tick)
+
+    def _observe_lift_tick(self) -> None:
+        now = float(self.data.time)
+        dt, self._last_time = now - self._last_time, now
+        if self.data.site_xpos[self._face_site][2] - self._paper_top > 0.04:
+            return
+        contacts = list(self._face_contacts())
+        if contacts:
+            self._lift_s += dt
+            self._lift_points.extend((k, p[:2].copy()) for k, _, p in contacts)
 
     def _observe_tick(self) -> None:
         now = float(self.data.time)
@@ -228,6 +262,11 @@ class ImprintRecorder:
             return None
         return sum(f for _, f, _ in contacts), np.array([p for _, _, p in contacts])
 
+    def contact_force(self) -> float:
+        """Total normal force [N] of the face on the paper now (0 without contact)."""
+        c = self._contact_force_and_points()
+        return 0.0 if c is None else float(c[0])
+
     def stray_marks(self) -> StrayMarks:
         """The face–paper contacts seen while watching."""
         return StrayMarks(
@@ -264,9 +303,17 @@ class ImprintRecorder:
         in_contact = totals > 0
         xy = np.full((n, 2), np.nan)
         smear = 0.0 if touched.any() else None
+        lift: dict[int, list[np.ndarray]] = {}
+        for k, p in self._lift_points:
+            lift.setdefault(k, []).append(p)
+        lift_drag = 0.0 if self._lift_points else None
         for k in np.flatnonzero(touched):  # mean contact point of each touched sphere over its contact samples
             pts = P[F[:, k] > 0, k, :2]
             xy[k] = pts.mean(axis=0)
+            if k in lift:  # a face dragged on the way up smears the print too
+                lp = np.array(lift[k])
+                lift_drag = max(lift_drag, float(np.linalg.norm(lp - xy[k], axis=1).max()))
+                pts = np.vstack([pts, lp])
             smear = max(smear, float(np.linalg.norm(pts[:, None] - pts[None], axis=2).max()))
         if touched.any():
             c_xy = xy[touched].mean(axis=0)
@@ -291,4 +338,6 @@ class ImprintRecorder:
             int(in_contact.sum()),
             stray,
             smear,
+            self._lift_s,
+            lift_drag,
         )

@@ -15,16 +15,21 @@ erases the joint-friction history. In the descent it moves every joint, as in th
 land 6–35 mm off). From `contact_level` down to `final_level` it only swings the face horizontally, at constant
 height and tilt (the columns of the inverse 5-constraint Jacobian), so it clears the paper while it still erases
 the friction; at `final_level` up to `final_level_steps` feedback steps bring the face within `final_level_tol`
-of x_place. The commands onto the paper are plain (a dither in contact would smear the imprint); it is off in the
+of x_place. The commands onto the paper are plain (a dither in contact would smear the imprint): the first aims at
+the paper, each further one `touchdown_step` lower, so the face meets the paper slowly; the dither is off in the
 press and when relaxing after an abort.
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
-the paper, a stall near the paper (a 10 mm descent step that moved the face less than `stall_fraction` of it,
+the paper, a stall near the paper (a descent step that moved the face less than `stall_fraction` of it,
 with the measured face within `stall_margin` of the paper: higher up a stall is joint friction, not contact) or a
-tension rise. In contact the feedback stops: the press is a fixed length offset (IK of x_place
-`press_depth` below the paper minus IK at the contact height: the last command's, or the measured face's for a
-contact seen above the paper), then rocking (the same with the stamp axis tilted
-± `rock_deg`), then a lift back to the approach lengths. Frames: body (torso) frame; SI units inside.
+tension rise. In contact the feedback stops. The press (`press_mode="force"`, `stamp_task.press`) asks for
+tensions, not a pose: the tensions at contact plus those that make the face push down with `press_force`, then the
+same with a moment of ± `rock_moment` about body x and y through the face centre (rocking), then the force alone;
+each reached by a few tension-servo commands at fixed joint angles. (`press_mode="offset"`, the earlier press, sends
+the design-model length change from the IK at the contact height to the IK `press_depth` below the paper, tilted
+± `rock_deg`: in contact the arm cannot move, and that offset's model error slid the face over the paper.) Then a
+lift: back to the lengths at contact, back to the final level's lengths (the way down, not a new path over the
+paper) and up by the rest of the approach height. Frames: body (torso) frame; SI units inside.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
 from stamp_task.estimation import JointEstimator
 from stamp_task.imprint import ImprintRecorder
+from stamp_task.press import press_tensions, tension_length_delta
 from stamp_task.scene import SceneConfig
 from stamp_task.targets import StampIK, StampTargets
 from stamp_task.vision import FrameObservation, SceneCamera
@@ -86,8 +92,12 @@ class RoutineConfig:
     level_swing: horizontal swing [m] of the dither from `contact_level` down (0 = plain commands there);
     final_level: height [m] of the last level above the paper; final_level_tol / final_level_steps: horizontal
     tolerance and step limit there (the other levels: level_tol / level_max_steps); touchdown_depth: the first
-    command after the final level aims this far below the paper (then `descend_step` below it until contact);
-    press_depth: commanded depth below the paper (see the module doc); rock_deg: rocking tilt [deg]; rock_cycles;
+    command after the final level aims this far below the paper, each further one `touchdown_step` lower (to at most
+    `descend_step` below the paper) until contact;
+    press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
+    press_servo_steps, press_max_tension [N]: the force press; lift_force [N]: upward face force (tensions) that takes
+    the face off the paper after the press (0 = none); press_depth [m], rock_deg [deg]: the offset press
+    (press_depth also sets the IK point below the paper checked for reachability); rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     slack_tension / slack_step: slack take-up of the guard in free space (None = off, the default: it made the
     before runs worse, see the README; `SafetyGuard`);
@@ -106,17 +116,24 @@ class RoutineConfig:
     descend_max_steps: int = 16
     level_tol: float = 0.004
     level_max_steps: int = 2
-    contact_margin: float = 0.005
+    contact_margin: float = 0.0025
     contact_level: float = 0.01
     stall_fraction: float = 0.3
-    stall_margin: float = 0.006
-    level_swing: float = 0.010
-    final_level: float = 0.010
+    stall_margin: float = 0.003
+    level_swing: float = 0.005
+    final_level: float = 0.004
     final_level_tol: float = 0.002
     touchdown_depth: float = 0.0
+    touchdown_step: float = 0.002
     final_level_steps: int = 4
     contact_tension: float = 600.0
     press_depth: float = 0.010
+    press_mode: str = "force"
+    press_force: float = 20.0
+    rock_moment: float = 0.15
+    press_servo_steps: int = 3
+    press_max_tension: float = 400.0
+    lift_force: float = 30.0
     rock_deg: float = 3.0
     rock_cycles: int = 1
     c_length: float = 0.1
@@ -139,9 +156,17 @@ class RoutineConfig:
             )
         if not 0 < self.near_gain <= 1:
             raise OlfcError(f"near_gain must be within (0, 1], got {self.near_gain}")
-        if not self.descend_step > 0 or not self.press_depth >= 0:
+        if not self.descend_step > 0 or not self.touchdown_step > 0 or not self.press_depth >= 0:
             raise OlfcError(
-                f"descend_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, {self.press_depth}"
+                f"descend_step and touchdown_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, "
+                f"{self.touchdown_step}, {self.press_depth}"
+            )
+        if self.press_mode not in ("force", "offset"):
+            raise OlfcError(f"press_mode must be 'force' or 'offset', got {self.press_mode!r}")
+        if not self.press_force >= 0 or not self.rock_moment >= 0 or self.press_servo_steps < 1:
+            raise OlfcError(
+                f"press_force and rock_moment must be >= 0 and press_servo_steps >= 1, got {self.press_force}, "
+                f"{self.rock_moment}, {self.press_servo_steps}"
             )
         if not self.final_level > 0 or not self.level_swing >= 0 or self.final_level_steps < 1:
             raise OlfcError(
@@ -322,6 +347,7 @@ class StampRoutine:
         self.T_body_world = invert(_T_world_body(arm.model, arm.data))
         self.face_site = arm.model.site("stamp_face").id
         self.recorder = ImprintRecorder(arm.model, arm.data, self.T_body_world)
+        self.shift, self.tilt = np.zeros(3), np.zeros(2)  # outer-loop IK target shift [m] and tilt [rad]; reset per run
         # Reachability of every target before anything moves (raises UnreachableTargetError).
         self.theta_ref = ik.solve(targets.x_ref, np.deg2rad(WAYPOINTS_DEG[-1])).theta
         self.theta_place = ik.solve(targets.x_place, self.theta_ref).theta
@@ -465,6 +491,88 @@ class StampRoutine:
         self._relieve(dataclasses.replace(state))
         return result
 
+    def _offset_press(self, state, l_contact, theta_surface, l_surface, result) -> BodyState:
+        """The length-offset press (`press_mode="offset"`): lengths at contact plus the design-model length change from
+        the IK at the contact height to the IK `press_depth` below the paper, tilted ± `rock_deg` for the rocking."""
+        c = self.config
+        x_press = self.targets.x_place - np.array([0.0, 0.0, c.press_depth])
+        r = np.deg2rad(c.rock_deg)
+        rocks = [(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
+        tilts = [(0.0, 0.0)] + [t for _ in range(c.rock_cycles) for t in rocks] + [(0.0, 0.0)]
+        for k, dt in enumerate(tilts):
+            theta_p = self._solve(x_press, theta_surface, tilt=self.tilt + np.array(dt))
+            target = l_contact + self.geo.motor_lengths(theta_p) - l_surface
+            out, state = self._execute(state, target - state.length_ref, result, free_space=False)
+            self.recorder.sample()
+            reason = f"rock {np.rad2deg(dt[0]):.0f}/{np.rad2deg(dt[1]):.0f} deg"
+            m_p = Measurement(None, "press (feedback frozen)", None)
+            self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, out.stopped)
+        return state
+
+    def _force_press(self, state: BodyState, theta: np.ndarray, result: RoutineResult) -> BodyState:
+        """The force press (`press_mode="force"`, `stamp_task.press`): tensions that add a downward face force of
+        `press_force` [N] to the tensions at contact, then the same with a moment of ± `rock_moment` [N·m] about body x
+        and y through the face centre (rocking), then the force alone again. Each pose is reached by
+        `press_servo_steps` tension-servo commands at fixed joint angles (θ: the estimate at contact [rad])."""
+        c = self.config
+        f_contact = state.tension.copy()
+        force = np.array([0.0, 0.0, -c.press_force])
+        mo = c.rock_moment
+        rocks = [(mo, 0.0), (-mo, 0.0), (0.0, mo), (0.0, -mo)]
+        moments = [(0.0, 0.0)] + [r for _ in range(c.rock_cycles) for r in rocks] + [(0.0, 0.0)]
+        for k, (mx, my) in enumerate(moments):
+            plan = press_tensions(
+                self.geo, self.ik, theta, f_contact, force, np.array([mx, my, 0.0]), max_tension=c.press_max_tension
+            )
+            out = None
+            for _ in range(c.press_servo_steps):
+                delta = tension_length_delta(state.tension, plan.tension)
+                out, state = self._execute(state, delta, result, free_space=False)
+                if out.stopped:
+                    break
+            self.recorder.sample()
+            reason = f"press {c.press_force:.0f} N, moment {mx:+.2f}/{my:+.2f} N·m"
+            m_p = Measurement(None, "press (feedback frozen)", None)
+            stopped = out is not None and out.stopped
+            self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
+        return state
+
+    def _lift(self, state: BodyState, theta_ref: np.ndarray, result: RoutineResult) -> BodyState:
+        """Feedback steps from the paper up to x_ref: one per level (`final_level`, then every `descend_step`; levels
+        below the measured face are skipped), the first plain (the face may still touch the paper: a dither would
+        smear the print), the others dithered as in the descent. (A plain design-model command straight to x_ref
+        dragged the face 40–50 mm over the paper: the joints held by friction moved sideways before the face left
+        it.) Holds on invalid frames as everywhere."""
+        c = self.config
+        surface = self.targets.x_place[2]
+        top = self.targets.x_ref[2] - surface
+        first = min(c.final_level, top)
+        levels = sorted({round(float(h), 6) for h in (first, *np.arange(c.descend_step, top, c.descend_step), top)})
+        self._holds = 0
+        m = self.source.measure(state)
+        k = 0
+        for n, h in enumerate(levels):
+            while m.theta is None:
+                state, m = self._hold(result, "lift", k, m, self.targets.x_place, state)
+                k += 1
+            self._valid_frame(state)
+            if m.x_face is not None and h < m.x_face[2] - surface and h < top:  # already above it: next level
+                continue
+            x_level = self.targets.x_place + np.array([0.0, 0.0, h])
+            self._outer(m, x_level, theta_ref, horizontal=True)
+            theta_ref = self._solve(x_level, theta_ref)
+            if self.dither is not None:
+                self.dither.enabled = n > 0
+                if n > 0:
+                    self._descent_dither(h, theta_ref)
+            out, state = self.feedback_step(state, theta_ref, m, result)
+            m = self.source.measure(state)
+            k += 1
+            self._record(result, "lift", k, True, f"up to {h * 1e3:.0f} mm", m, x_level, state, out.stopped)
+        if self.dither is not None:
+            self.dither.enabled = False
+        return state
+
     # --------------------------------------------------------------------------- phases
     def reach_waypoints(self, state: BodyState, result: RoutineResult) -> BodyState:
         """Feed-forward through the fixed joint-space waypoints (no target information used)."""
@@ -565,10 +673,10 @@ class StampRoutine:
                 if k == 0 or e_xy <= tol or at_level >= max_steps:
                     at_level = 0  # after the final level: onto the paper
                     h = -c.touchdown_depth if last_level else max(h - c.descend_step, c.final_level)
-            else:  # at or below the paper without contact: aim one step below it until contact
-                h = -c.descend_step
-            # below the paper the level stays while the feedback keeps pushing: expect a full step's drop again
-            last_drop = h_prev - h if h < h_prev - 1e-9 else (c.descend_step if h <= 1e-9 else 0.0)
+            else:  # at or below the paper without contact: `touchdown_step` lower each time, to `descend_step` below
+                h = max(h - c.touchdown_step, -c.descend_step)
+            # at the lowest aim the level stays while the feedback keeps pushing: expect a full step's drop again
+            last_drop = h_prev - h if h < h_prev - 1e-9 else (c.touchdown_step if h <= 1e-9 else 0.0)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             self._descent_dither(h, theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
@@ -592,32 +700,40 @@ class StampRoutine:
             z_contact = 0.0 if m.x_face is None else float(np.clip(m.x_face[2] - surface, 0.0, c.contact_level))
         theta_surface = self._solve(self.targets.x_place + np.array([0.0, 0.0, z_contact]), theta_ref)
         l_surface = self.geo.motor_lengths(theta_surface)
-        x_press = self.targets.x_place - np.array([0.0, 0.0, c.press_depth])
-        r = np.deg2rad(c.rock_deg)
-        rocks = [(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
-        tilts = [(0.0, 0.0)] + [t for _ in range(c.rock_cycles) for t in rocks] + [(0.0, 0.0)]
-        for k, dt in enumerate(tilts):
-            theta_p = self._solve(x_press, theta_surface, tilt=self.tilt + np.array(dt))
-            target = l_contact + self.geo.motor_lengths(theta_p) - l_surface
-            out, state = self._execute(state, target - state.length_ref, result, free_space=False)
-            self.recorder.sample()
-            m_p = Measurement(None, "press (feedback frozen)", None)
+        theta_press = m.theta if m.theta is not None else theta_surface  # θ [rad] at contact (estimate)
+        if c.press_mode == "force":
+            state = self._force_press(state, theta_press, result)
+        else:
+            state = self._offset_press(state, l_contact, theta_surface, l_surface, result)
+        # ---- lift: release the press, then feedback steps up through the descent's levels (vision, outer loop kept
+        # horizontal, dithered as on the way down once off the paper) to x_ref
+        self.recorder.watch_lift(self.arm)
+        out, state = self._execute(state, l_contact - state.length_ref, result)
+        self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
+        if c.lift_force > 0:  # tensions for an upward face force: off the paper before any sideways move
+            plan = press_tensions(
+                self.geo,
+                self.ik,
+                theta_press,
+                state.tension,
+                np.array([0.0, 0.0, c.lift_force]),
+                max_tension=c.press_max_tension,
+            )
+            for _ in range(c.press_servo_steps):
+                out, state = self._execute(state, tension_length_delta(state.tension, plan.tension), result, False)
             self._record(
                 result,
-                "press",
-                k,
+                "lift",
+                1,
                 True,
-                f"rock {np.rad2deg(dt[0]):.0f}/{np.rad2deg(dt[1]):.0f} deg",
-                m_p,
-                self.targets.x_place,
+                f"lift off: {c.lift_force:.0f} N up",
+                Measurement(None, "lift", None),
+                x_ref,
                 state,
                 out.stopped,
             )
-        # ---- lift: back to the lengths held at contact, then up by the approach height
-        out, state = self._execute(state, l_contact - state.length_ref, result)
-        lift = self.geo.motor_lengths(self._solve(x_ref, theta_surface)) - l_surface
-        out, state = self._execute(state, lift, result)
-        self._record(result, "lift", 0, True, "", Measurement(None, "lift", None), x_ref, state)
+        state = self._lift(state, theta_ref, result)
+        self.recorder.unwatch()
         return result
 
 

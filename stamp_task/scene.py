@@ -77,7 +77,11 @@ class SceneConfig:
 
     Camera: `camera_pos`, `camera_target` [m], vertical field of view `fovy_deg` [deg]; the offscreen
     framebuffer is sized to `width` x `height` [px] (the largest render the model allows).
-    Desk: top at `desk_top_z`, front edge at `desk_front_x` [m]; A5 paper centred on `paper_center`.
+    Desk: top at `desk_top_z`, front edge at `desk_front_x` [m]; A5 paper centred on `paper_center`. The desk is
+    60 mm higher than STAMP_NOTES' −0.36 m: there the press pose lies at the edge of the vertical-stamp workspace
+    (5-constraint Jacobian condition number 24 at the paper and 36 10 mm below it, 5.4° of joint motion per 10 mm of
+    descent, a 3° tilt one way out of reach), so every model error became a large slide; at −0.30 m the condition
+    number is 11–12, 2.7° per 10 mm, and every ±3° tilt is reachable.
     Markers: `dictionary`; desk marker `desk_marker_id` of side `desk_marker_size` at `desk_marker_xy`;
     hand board ids `hand_board_ids` (top-left, top-right, bottom-left, bottom-right) of side
     `hand_marker_size` with `hand_marker_gap` between them. `show_hand_board=False` hides the board.
@@ -94,7 +98,7 @@ class SceneConfig:
     camera_pos: tuple[float, float, float] = (0.08, -0.10, 0.40)
     camera_target: tuple[float, float, float] = (0.25, 0.12, -0.12)
     fovy_deg: float = 70.0
-    desk_top_z: float = -0.36
+    desk_top_z: float = -0.30
     desk_front_x: float = 0.12
     desk_size: tuple[float, float] = (0.60, 1.00)
     paper_center: tuple[float, float] = (0.26, 0.0)

@@ -137,6 +137,15 @@ class StampIK:
         Ja = -pin.skew(a) @ Jw  # d(a) = ω × a
         return M.translation + r_face, a, Jp, Ja
 
+    def face_jacobians(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(∂p/∂θ [m/rad], ω/θ̇ [1]) (3, 5) each at θ [rad]: the face centre's linear and the hand's angular
+        Jacobian in the body frame; a face wrench (F [N], M [N·m]) needs the joint torque Jpᵀ F + Jwᵀ M."""
+        kin = self.kin
+        theta = np.asarray(theta, float)
+        _, _, Jp, _ = self._face_and_jacobians(theta)
+        J = pin.getFrameJacobian(kin.model, kin.data, kin.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return Jp, J[3:].copy()
+
     def pose_jacobian(self, theta: np.ndarray) -> np.ndarray:
         """(5, 5) Jacobian at θ [rad] of the five IK constraints for a vertical axis: face centre x, y, z [m] and the
         axis' x, y components; its inverse gives the joint direction [rad/m] that moves the face along one body

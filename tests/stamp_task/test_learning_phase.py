@@ -10,7 +10,7 @@ from stamp_task.learning_phase import LearningConfig, learning_goal
 
 
 def test_default_goals_cover_the_descent_from_5_to_45_mm_above_the_paper():
-    x_ref = np.array([0.26, 0.0, -0.31])  # 50 mm above the paper at z = -0.36 m
+    x_ref = np.array([0.26, 0.0, -0.25])  # 50 mm above the paper at z = -0.30 m
     rng = np.random.default_rng(0)
     goals = np.array([learning_goal(x_ref, rng, LearningConfig()) for _ in range(2000)])
     height_above_paper = goals[:, 2] - (x_ref[2] - 0.05)

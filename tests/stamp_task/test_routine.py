@@ -15,6 +15,8 @@ from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, Measurement, Ro
 from stamp_task.scene import SceneConfig, StampScene
 from stamp_task.targets import StampIK, UnreachableTargetError, stamp_targets
 
+PAPER_Z = SceneConfig().desk_top_z + 0.0005  # top of the 0.5 mm paper [m]
+
 
 def _marker(x: float, y: float, z: float) -> np.ndarray:
     T = np.eye(4)
@@ -106,7 +108,7 @@ class _StepController:
 
 def _routine(arm, geo, scene_cfg, source, controller, cfg):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
-    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))  # the desk marker's plate is 1 mm thick
     return StampRoutine(arm, geo, controller, source, ik, t, t.x_place, cfg)
 
 
@@ -145,7 +147,8 @@ def test_hold_then_continue_with_alternating_frames(scene_arm):
         hidden, n_cmd = source.log[i]
         if hidden:
             assert source.log[i + 1][1] == n_cmd
-    assert ctrl.calls == sum(s.commanded for s in result.steps if s.phase in ("approach", "descend"))
+    feedback = [s for s in result.steps if s.phase in ("approach", "descend") or s.reason.startswith("up to")]
+    assert ctrl.calls == sum(s.commanded for s in feedback)  # the lift's feedback steps too
 
 
 class _RejectingSource:
@@ -189,7 +192,7 @@ def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
     arm.reset()
     rec = ImprintRecorder(arm.model, arm.data, np.eye(4))
     rec.sample()
-    r = rec.result(np.array([0.26, 0.0, -0.3595]))
+    r = rec.result(np.array([0.26, 0.0, PAPER_Z]))
     assert r.coverage == 0.0 and r.peak_force == 0.0 and r.center_error is None
     assert r.touched.size == 69
 
@@ -227,7 +230,7 @@ def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
     arm, _, _ = scene_arm
     rec = ImprintRecorder(arm.model, arm.data, invert(_T_world_body(arm.model, arm.data)))
     n = rec.sphere_ids.size
-    x_place = np.array([0.26, 0.0, -0.3595])
+    x_place = np.array([0.26, 0.0, PAPER_Z])
     for dx, both in ((0.0, True), (0.005, False)):
         force, pos = np.zeros(n), np.full((n, 3), np.nan)
         force[0], pos[0] = 10.0, x_place + np.array([dx, 0.0, 0.0])
@@ -238,6 +241,12 @@ def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
     assert r.smear == pytest.approx(0.005) and r.to_metrics()["smear_mm"] == pytest.approx(5.0)
     np.testing.assert_allclose(r.center[:2], x_place[:2] + np.array([0.00125, 0.0015]))
     assert ImprintRecorder(arm.model, arm.data, rec.T_body_world).result(x_place).smear is None  # no samples
+    assert r.lift_drag is None and r.to_metrics()["lift_drag_mm"] is None  # the lift was not watched
+    # a lift that drags sphere 1 by 8 mm from its print smears the print: smear and lift_drag count it
+    rec._lift_points.append((1, x_place[:2] + np.array([0.008, 0.003])))
+    r = rec.result(x_place)
+    assert r.lift_drag == pytest.approx(0.008) and r.smear == pytest.approx(0.008)
+    np.testing.assert_allclose(r.center[:2], x_place[:2] + np.array([0.00125, 0.0015]))  # the centre: press only
 
 
 def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
@@ -249,7 +258,7 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     arm.reset()
     body = DitheredBody(arm, geo, DitherConfig(cycles=6), theta_hint=np.deg2rad(WAYPOINTS_DEG[-1]))
     ik = StampIK(scene_cfg.stamp_face_center_hand)
-    x_place = np.array([0.26, 0.0, -0.3595])
+    x_place = np.array([0.26, 0.0, PAPER_Z])
     rec = ImprintRecorder(arm.model, arm.data, invert(_T_world_body(arm.model, arm.data)))
     assert rec.result(x_place).stray is None  # not watched: unknown, not zero
     rec.watch(body, x_place, dithering=lambda: True)  # through the wrapper: it forwards tick_observers
@@ -373,9 +382,9 @@ def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_th
 
 def test_a_stall_high_above_the_paper_is_not_contact(scene_arm):
     """A vision face height that does not change (friction holding the arm) 20 mm above the paper is no contact:
-    the descent goes on to its step limit; 2 mm above the paper it is contact (measured height)."""
+    the descent goes on to its step limit; 1 mm above the paper it is contact (measured height)."""
     arm, geo, scene_cfg = scene_arm
-    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
 
     class _FrozenView:
         def __init__(self, height):
@@ -384,7 +393,7 @@ def test_a_stall_high_above_the_paper_is_not_contact(scene_arm):
         def measure(self, state):
             return Measurement(np.deg2rad([50.0, -5.0, -25.0, -120.0, 30.0]), "", self.x_face.copy())
 
-    for height, contact in ((0.020, None), (0.002, "measured face")):
+    for height, contact in ((0.020, None), (0.001, "measured face")):
         arm.reset()
         cfg = RoutineConfig(approach_steps=1, descend_max_steps=9, rock_cycles=0, relief_tension=1e9)
         result = _routine(arm, geo, scene_cfg, _FrozenView(height), _StepController(geo), cfg).run(waypoints=False)
@@ -424,7 +433,7 @@ def test_approach_takes_half_steps_near_the_target(scene_arm, offset_mm, gain):
                 self.first = np.asarray(length_ref) - self._arm.state().length_ref
             return super().command(length_ref, duration, settle)
 
-    t = stamp_targets(_marker(0.31, 0.0, -0.3585))
+    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
     ctrl, body = _Recorder(geo), _FirstCommand(arm)
     source = _FixedView(t.x_ref + np.array([offset_mm * 1e-3, 0.0, 0.0]))
     cfg = RoutineConfig(approach_steps=1, descend_max_steps=1, rock_cycles=0, relief_tension=1e9)
@@ -439,3 +448,54 @@ def test_face_jacobian_matches_finite_differences():
     theta = np.deg2rad([40.0, -5.0, -30.0, -110.0, 35.0])
     fd = np.array([(ik.face_pose(theta + 1e-6 * e)[0] - ik.face_pose(theta - 1e-6 * e)[0]) / 2e-6 for e in np.eye(5)]).T
     np.testing.assert_allclose(ik._face_and_jacobians(theta)[2], fd, atol=1e-7)  # ∂p/∂θ of the IK residual
+
+
+def _onto_the_paper(arm, geo, scene_cfg, cfg):
+    """A routine on body 0 and the arm commanded (design model, plain) from the waypoints down in 3 mm steps until the
+    face touches the paper."""
+    from stamp_task.routine import RoutineResult
+
+    arm.reset()
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    routine = _routine(arm, geo, scene_cfg, JointSensorSource(ik), _StepController(geo), cfg)
+    result = RoutineResult()
+    state = routine.reach_waypoints(arm.state(), result)
+    x_place = routine.targets.x_place
+    theta = ik.solve(x_place + np.array([0.0, 0.0, 0.02]), np.deg2rad(WAYPOINTS_DEG[-1])).theta
+    for dz in np.arange(0.02, -0.04, -0.003):
+        theta = ik.solve(x_place + np.array([0.0, 0.0, dz]), theta).theta
+        state = arm.command(geo.motor_lengths(theta))
+        if routine.recorder.contact_force() > 0:
+            break
+    return routine, state, result
+
+
+@pytest.mark.parametrize("mode", ["force", "offset"])
+def test_the_force_press_pushes_without_sliding(scene_arm, mode):
+    """In contact, the force press adds `press_force` of push and rocks with a moment while the face stays where it
+    touched (≤ 1 mm); the length-offset press, whose model error moves the arm, slides it further (measured here:
+    the reason the force press is the default)."""
+    arm, geo, scene_cfg = scene_arm
+    routine, state, result = _onto_the_paper(arm, geo, scene_cfg, RoutineConfig(press_mode=mode))
+    touch = routine.recorder.sample()
+    assert touch.total_force > 0  # on the paper
+    p0 = routine.true_face()
+    path = []
+    routine.arm.tick_observers.append(lambda: path.append(routine.true_face()))
+    try:
+        if mode == "force":
+            routine._force_press(state, arm.true_theta(), result)
+        else:
+            th = routine.ik.solve(routine.targets.x_place, arm.true_theta()).theta
+            routine._offset_press(state, state.length_ref.copy(), th, geo.motor_lengths(th), result)
+    finally:
+        routine.arm.tick_observers.pop()
+    slide = max(float(np.linalg.norm((p - p0)[:2])) for p in path)
+    press = routine.recorder.samples[1:]
+    peak = max(s.total_force for s in press)
+    if mode == "force":
+        assert slide <= 0.001, slide
+        assert peak >= 10.0 and peak > touch.total_force
+        assert all(s.total_force > 0 for s in press)
+    else:
+        assert slide > 0.002, slide
