@@ -423,7 +423,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             import mujoco.viewer
 
             handle = mujoco.viewer.launch_passive(arm.model, arm.data)
-    total = 2 * (5 + config.approach_steps + 1 + config.descend_max_steps + 7) + (
+    # per run: waypoints, approach, descent (upper bounds), press (6) and lift (up to 8)
+    total = 2 * (5 + config.approach_steps + 1 + config.descend_max_steps + 14) + (
         config.episodes if config.learning else 0
     )
     bar = tqdm(total=total, desc="stamp task", disable=not progress)
@@ -535,6 +536,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         final_res, final_imp = res_a, imp_a
     else:
         after, final_res, final_imp = None, res_b, imp_b
+    bar.update(max(0, bar.total - bar.n))  # the step counts are upper bounds: the routine usually stops earlier
     bar.close()
     if handle is not None:
         handle.close()

@@ -95,9 +95,10 @@ class RoutineConfig:
     command after the final level aims this far below the paper, each further one `touchdown_step` lower (to at most
     `descend_step` below the paper) until contact;
     press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
-    press_servo_steps, press_max_tension [N]: the force press; lift_force [N]: upward face force (tensions) that takes
-    the face off the paper after the press (0 = none); press_depth [m], rock_deg [deg]: the offset press
-    (press_depth also sets the IK point below the paper checked for reachability); rock_cycles;
+    press_servo_steps, press_max_tension [N]: the force press; lift_force [N], lift_ramp: upward face force (tensions)
+    that takes the face off the paper after the press, reached in `lift_ramp` equal steps (0 N = none);
+    press_depth [m], rock_deg [deg]: the offset press (press_depth also sets the IK point below the paper checked for
+    reachability); rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     slack_tension / slack_step: slack take-up of the guard in free space (None = off, the default: it made the
     before runs worse, see the README; `SafetyGuard`);
@@ -134,6 +135,7 @@ class RoutineConfig:
     press_servo_steps: int = 3
     press_max_tension: float = 400.0
     lift_force: float = 30.0
+    lift_ramp: int = 3
     rock_deg: float = 3.0
     rock_cycles: int = 1
     c_length: float = 0.1
@@ -163,10 +165,10 @@ class RoutineConfig:
             )
         if self.press_mode not in ("force", "offset"):
             raise OlfcError(f"press_mode must be 'force' or 'offset', got {self.press_mode!r}")
-        if not self.press_force >= 0 or not self.rock_moment >= 0 or self.press_servo_steps < 1:
+        if not self.press_force >= 0 or not self.rock_moment >= 0 or self.press_servo_steps < 1 or self.lift_ramp < 1:
             raise OlfcError(
-                f"press_force and rock_moment must be >= 0 and press_servo_steps >= 1, got {self.press_force}, "
-                f"{self.rock_moment}, {self.press_servo_steps}"
+                f"press_force and rock_moment must be >= 0, press_servo_steps and lift_ramp >= 1, got "
+                f"{self.press_force}, {self.rock_moment}, {self.press_servo_steps}, {self.lift_ramp}"
             )
         if not self.final_level > 0 or not self.level_swing >= 0 or self.final_level_steps < 1:
             raise OlfcError(
@@ -537,7 +539,7 @@ class StampRoutine:
             self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
         return state
 
-    def _lift(self, state: BodyState, theta_ref: np.ndarray, result: RoutineResult) -> BodyState:
+    def _lift(self, state: BodyState, theta_ref: np.ndarray, result: RoutineResult, k: int = 0) -> BodyState:
         """Feedback steps from the paper up to x_ref: one per level (`final_level`, then every `descend_step`; levels
         below the measured face are skipped), the first plain (the face may still touch the paper: a dither would
         smear the print), the others dithered as in the descent. (A plain design-model command straight to x_ref
@@ -550,7 +552,6 @@ class StampRoutine:
         levels = sorted({round(float(h), 6) for h in (first, *np.arange(c.descend_step, top, c.descend_step), top)})
         self._holds = 0
         m = self.source.measure(state)
-        k = 0
         for n, h in enumerate(levels):
             while m.theta is None:
                 state, m = self._hold(result, "lift", k, m, self.targets.x_place, state)
@@ -567,8 +568,8 @@ class StampRoutine:
                     self._descent_dither(h, theta_ref)
             out, state = self.feedback_step(state, theta_ref, m, result)
             m = self.source.measure(state)
-            k += 1
             self._record(result, "lift", k, True, f"up to {h * 1e3:.0f} mm", m, x_level, state, out.stopped)
+            k += 1
         if self.dither is not None:
             self.dither.enabled = False
         return state
@@ -641,10 +642,15 @@ class StampRoutine:
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
         at_level = self._holds = 0
-        for k in range(c.descend_max_steps):
+        k = steps = 0  # k: records (holds included); steps: valid frames, at most `descend_max_steps` (holds have
+        # their own limit, `max_holds` in a row, so occluded frames do not use up the descent)
+        while steps < c.descend_max_steps:
+            k += 1
             if m.theta is None:
-                state, m = self._hold(result, "descend", k, m, self.targets.x_place, state)
+                state, m = self._hold(result, "descend", k - 1, m, self.targets.x_place, state)
                 continue
+            steps += 1
+            k_rec = k - 1
             self._valid_frame(state)
             contact = ""
             if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin and h <= c.contact_level + 1e-9:
@@ -656,10 +662,10 @@ class StampRoutine:
                 if drop < c.stall_fraction * last_drop and m.x_face[2] - surface <= c.stall_margin:
                     contact = f"stall: face moved {drop * 1e3:.1f} mm on a {last_drop * 1e3:.0f} mm step"
             x_level = self.targets.x_place + np.array([0.0, 0.0, h])
-            rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
+            rec = self._record(result, "descend", k_rec, not contact, contact, m, x_level, state)
             result.descent_true.append(rec.error_true)
             if contact:
-                result.contact_step, result.contact_reason = k, contact
+                result.contact_step, result.contact_reason = k_rec, contact
                 break
             self._outer(m, x_level, theta_ref, horizontal=True)
             prev_z = None if m.x_face is None else float(m.x_face[2])
@@ -670,7 +676,7 @@ class StampRoutine:
                 last_level = h <= c.final_level + 1e-9
                 tol = c.final_level_tol if last_level else c.level_tol
                 max_steps = c.final_level_steps if last_level else c.level_max_steps
-                if k == 0 or e_xy <= tol or at_level >= max_steps:
+                if steps == 1 or e_xy <= tol or at_level >= max_steps:
                     at_level = 0  # after the final level: onto the paper
                     h = -c.touchdown_depth if last_level else max(h - c.descend_step, c.final_level)
             else:  # at or below the paper without contact: `touchdown_step` lower each time, to `descend_step` below
@@ -711,16 +717,13 @@ class StampRoutine:
         out, state = self._execute(state, l_contact - state.length_ref, result)
         self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
         if c.lift_force > 0:  # tensions for an upward face force: off the paper before any sideways move
-            plan = press_tensions(
-                self.geo,
-                self.ik,
-                theta_press,
-                state.tension,
-                np.array([0.0, 0.0, c.lift_force]),
-                max_tension=c.press_max_tension,
-            )
-            for _ in range(c.press_servo_steps):
-                out, state = self._execute(state, tension_length_delta(state.tension, plan.tension), result, False)
+            f_release = state.tension.copy()
+            for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:  # the force in `lift_ramp` equal steps
+                up = np.array([0.0, 0.0, frac * c.lift_force])
+                plan = press_tensions(self.geo, self.ik, theta_press, f_release, up, max_tension=c.press_max_tension)
+                for _ in range(c.press_servo_steps):
+                    delta = tension_length_delta(state.tension, plan.tension)
+                    out, state = self._execute(state, delta, result, False)
             self._record(
                 result,
                 "lift",
@@ -732,7 +735,7 @@ class StampRoutine:
                 state,
                 out.stopped,
             )
-        state = self._lift(state, theta_ref, result)
+        state = self._lift(state, theta_ref, result, k=2 if c.lift_force > 0 else 1)
         self.recorder.unwatch()
         return result
 

@@ -142,8 +142,11 @@ def test_hold_then_continue_with_alternating_frames(scene_arm):
     approach = [s for s in result.steps if s.phase == "approach"]
     held = [s for s in approach if not s.commanded and s.reason.startswith("hold")]
     assert held, "some approach steps must have been held"
-    # between a hidden frame and the next measurement no command was sent
-    for i in range(len(source.log) - 1):
+    # between a hidden frame and the next measurement no command was sent (in the approach and the descent; after
+    # them the press and the lift-off send fixed commands without frames)
+    n_feedback = sum(1 for s in result.steps if s.phase in ("approach", "descend"))
+    assert n_feedback < len(source.log)
+    for i in range(n_feedback - 1):
         hidden, n_cmd = source.log[i]
         if hidden:
             assert source.log[i + 1][1] == n_cmd
