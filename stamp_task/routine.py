@@ -539,6 +539,22 @@ class StampRoutine:
             self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
         return state
 
+    def _lift_off(self, state: BodyState, theta: np.ndarray, result: RoutineResult) -> BodyState:
+        """Tensions for an upward face force of `lift_force` [N] (`stamp_task.press`, at θ [rad], the estimate at
+        contact), added to the released tensions in `lift_ramp` equal steps: the face leaves the paper before any
+        sideways move (a plain command up dragged it over the paper)."""
+        c = self.config
+        f_release, out = state.tension.copy(), None
+        for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:
+            up = np.array([0.0, 0.0, frac * c.lift_force])
+            plan = press_tensions(self.geo, self.ik, theta, f_release, up, max_tension=c.press_max_tension)
+            for _ in range(c.press_servo_steps):
+                out, state = self._execute(state, tension_length_delta(state.tension, plan.tension), result, False)
+        m = Measurement(None, "lift", None)
+        reason = f"lift off: {c.lift_force:.0f} N up"
+        self._record(result, "lift", 1, True, reason, m, self.targets.x_ref, state, out is not None and out.stopped)
+        return state
+
     def _lift(self, state: BodyState, theta_ref: np.ndarray, result: RoutineResult, k: int = 0) -> BodyState:
         """Feedback steps from the paper up to x_ref: one per level (`final_level`, then every `descend_step`; levels
         below the measured face are skipped), the first plain (the face may still touch the paper: a dither would
@@ -692,7 +708,7 @@ class StampRoutine:
             result.contact_reason = "no contact detected within the descent step limit (pressing anyway)"
         result.outer_correction = self.shift.copy()
         result.tilt_correction = self.tilt.copy()
-        # ---- press and rocking: fixed length offsets, feedback frozen; sample the imprint at rest
+        # ---- press and rocking (force press, or length offsets): feedback frozen; sample the imprint at rest
         self.recorder.unwatch()  # contacts from here on are the imprint, not stray marks
         if self.dither is not None:  # a dither in contact would slide the stamp over the paper
             self.dither.enabled = False
@@ -716,25 +732,8 @@ class StampRoutine:
         self.recorder.watch_lift(self.arm)
         out, state = self._execute(state, l_contact - state.length_ref, result)
         self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
-        if c.lift_force > 0:  # tensions for an upward face force: off the paper before any sideways move
-            f_release = state.tension.copy()
-            for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:  # the force in `lift_ramp` equal steps
-                up = np.array([0.0, 0.0, frac * c.lift_force])
-                plan = press_tensions(self.geo, self.ik, theta_press, f_release, up, max_tension=c.press_max_tension)
-                for _ in range(c.press_servo_steps):
-                    delta = tension_length_delta(state.tension, plan.tension)
-                    out, state = self._execute(state, delta, result, False)
-            self._record(
-                result,
-                "lift",
-                1,
-                True,
-                f"lift off: {c.lift_force:.0f} N up",
-                Measurement(None, "lift", None),
-                x_ref,
-                state,
-                out.stopped,
-            )
+        if c.lift_force > 0:
+            state = self._lift_off(state, theta_press, result)
         state = self._lift(state, theta_ref, result, k=2 if c.lift_force > 0 else 1)
         self.recorder.unwatch()
         return result
