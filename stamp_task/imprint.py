@@ -8,6 +8,9 @@ Stray marks: a real stamp inks the paper wherever its face touches it, not only 
 `watch()` the recorder also checks every simulation tick before the press (a tick observer of the simulated
 arm) and keeps the face–paper contacts it finds there: `StrayMarks` (contact time, farthest point from
 x_place, peak force, and how much of it happened during a dithered command).
+
+The lift: with `watch_lift()` the recorder also keeps the face–paper contacts on the way up; a face dragged over the
+paper there smears the print, so they count in the smear (`lift_contact_s`, `lift_drag`).
 """
 
 from __future__ import annotations

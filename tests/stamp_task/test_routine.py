@@ -318,7 +318,18 @@ def test_short_end_to_end(tmp_path):
         curve = saved[key]["position_error_mm"]
         assert 1 <= len(curve) <= cfg.approach_steps + 1
         assert all(v is None or v >= 0 for v in curve)
-    assert set(saved["imprint"]) >= {"center_error_mm", "peak_force_N", "coverage", "stray_marks", "smear_mm"}
+    assert set(saved["imprint"]) >= {
+        "center_error_mm",
+        "peak_force_N",
+        "coverage",
+        "stray_marks",
+        "smear_mm",
+        "lift_contact_s",
+        "lift_drag_mm",
+    }
+    assert saved["config"]["press"] == "force" and saved["routine_config"]["press_mode"] == "force"
+    lift = [s["reason"] for s in saved["after"]["steps"] if s["phase"] == "lift"]
+    assert lift[:2] == ["release the press", "lift off: 30 N up"] and lift[-1] == "up to 50 mm", lift
     assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
     assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
     assert set(saved["after"]["imprint"]["stray_marks"]) == {
@@ -336,6 +347,10 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
+    for bad in ({"press_mode": "push"}, {"press_force": -1.0}, {"lift_ramp": 0}, {"touchdown_step": 0.0}):
+        with pytest.raises(OlfcError):
+            RoutineConfig(**bad)
 
 
 def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_the_paper(scene_arm):
