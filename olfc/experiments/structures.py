@@ -108,7 +108,8 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
             if label == "clean":
                 res["during"] = {"raw_deg": during.raw_deg, **during.summary()}
                 res["after"] = after.summary()
-                res["episodes_to_converge"] = first_below(during.raw_deg[:, -1], config.converge_deg)
+                first = first_below(during.raw_deg[:, -1], config.converge_deg)  # 0-based episode index
+                res["episodes_to_converge"] = None if first is None else first + 1  # 1-based, as documented
                 res["samples_stored"] = len(lc.learner.store)
                 res["updates"] = lc.learner.updates
                 res["learning_wall_s"] = learn_s

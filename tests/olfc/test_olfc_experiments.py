@@ -54,6 +54,9 @@ def test_structures_keys(runs):
         assert len(m[v]["before"]["mean_deg"]) == 3 and len(m[v]["after"]["mean_deg"]) == 3
         assert len(m[v]["noise"]["after"]["mean_deg"]) == 3
         assert "episodes_to_converge" in m[v] and m[v]["after"]["peak_tension_N"] > 0
+        last = np.array(m[v]["during"]["raw_deg"])[:, -1]  # each learning episode's last error [deg]
+        hit = np.flatnonzero(last <= 2.0)
+        assert m[v]["episodes_to_converge"] == (int(hit[0]) + 1 if hit.size else None)  # 1-based
     assert len(m["BFC"]["mean_deg"]) == 3 and m["BFC"]["peak_tension_N"] > 0
     assert (root / "structures" / "structures.png").stat().st_size > 1000
 
