@@ -9,7 +9,8 @@ The model error then only tilts the force a little, which the face's friction on
 
 Tensions become length commands through the nominal wire law: a muscle whose joints do not move (the face is held
 by the paper) changes its tension when its reference length changes by −(x(f_target) − x(f_now)), x = elongation.
-`TensionServo` repeats that with the measured tensions, because a slack muscle's slack is unknown.
+The routine repeats that step with the measured tensions (a tension servo), because a slack muscle's slack is
+unknown.
 """
 
 from __future__ import annotations

@@ -27,9 +27,10 @@ tensions, not a pose: the tensions at contact plus those that make the face push
 same with a moment of ± `rock_moment` about body x and y through the face centre (rocking), then the force alone;
 each reached by a few tension-servo commands at fixed joint angles. (`press_mode="offset"`, the earlier press, sends
 the design-model length change from the IK at the contact height to the IK `press_depth` below the paper, tilted
-± `rock_deg`: in contact the arm cannot move, and that offset's model error slid the face over the paper.) Then a
-lift: back to the lengths at contact, back to the final level's lengths (the way down, not a new path over the
-paper) and up by the rest of the approach height. Frames: body (torso) frame; SI units inside.
+± `rock_deg`: in contact the arm cannot move, and that offset's model error slid the face over the paper.) Then the
+lift: back to the lengths at contact, tensions for an upward face force of `lift_force` (the face leaves the paper
+before any sideways move), then one feedback step per level up to x_ref. Frames: body (torso) frame; SI units
+inside.
 """
 
 from __future__ import annotations
