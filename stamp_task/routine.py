@@ -527,16 +527,10 @@ class StampRoutine:
             plan = press_tensions(
                 self.geo, self.ik, theta, f_contact, force, np.array([mx, my, 0.0]), max_tension=c.press_max_tension
             )
-            out = None
-            for _ in range(c.press_servo_steps):
-                delta = tension_length_delta(state.tension, plan.tension)
-                out, state = self._execute(state, delta, result, free_space=False)
-                if out.stopped:
-                    break
+            stopped, state = self._servo_tensions(state, plan.tension, result)
             self.recorder.sample()
             reason = f"press {c.press_force:.0f} N, moment {mx:+.2f}/{my:+.2f} N·m"
             m_p = Measurement(None, "press (feedback frozen)", None)
-            stopped = out is not None and out.stopped
             self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
         return state
 
@@ -545,16 +539,27 @@ class StampRoutine:
         contact), added to the released tensions in `lift_ramp` equal steps: the face leaves the paper before any
         sideways move (a plain command up dragged it over the paper)."""
         c = self.config
-        f_release, out = state.tension.copy(), None
+        f_release, stopped = state.tension.copy(), False
         for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:
             up = np.array([0.0, 0.0, frac * c.lift_force])
             plan = press_tensions(self.geo, self.ik, theta, f_release, up, max_tension=c.press_max_tension)
-            for _ in range(c.press_servo_steps):
-                out, state = self._execute(state, tension_length_delta(state.tension, plan.tension), result, False)
+            stopped, state = self._servo_tensions(state, plan.tension, result)
+            if stopped:
+                break
         m = Measurement(None, "lift", None)
         reason = f"lift off: {c.lift_force:.0f} N up"
-        self._record(result, "lift", 1, True, reason, m, self.targets.x_ref, state, out is not None and out.stopped)
+        self._record(result, "lift", 1, True, reason, m, self.targets.x_ref, state, stopped)
         return state
+
+    def _servo_tensions(self, state: BodyState, tension: np.ndarray, result: RoutineResult) -> tuple[bool, BodyState]:
+        """Up to `press_servo_steps` guarded commands that take the measured tensions to `tension` [N] (10,) at fixed
+        joint angles (`stamp_task.press.tension_length_delta`); stops at a guard stop; returns (stopped, state)."""
+        for _ in range(self.config.press_servo_steps):
+            delta = tension_length_delta(state.tension, tension)
+            out, state = self._execute(state, delta, result, free_space=False)
+            if out.stopped:
+                return True, state
+        return False, state
 
     def _lift(self, state: BodyState, theta_ref: np.ndarray, result: RoutineResult, k: int = 0) -> BodyState:
         """Feedback steps from the paper up to x_ref: one per level (`final_level`, then every `descend_step`; levels
