@@ -664,15 +664,14 @@ class StampRoutine:
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
         at_level = self._holds = 0
-        k = steps = 0  # k: records (holds included); steps: valid frames, at most `descend_max_steps` (holds have
-        # their own limit, `max_holds` in a row, so occluded frames do not use up the descent)
+        k, steps = -1, 0  # k: record index (holds included); steps: valid frames, at most `descend_max_steps` (holds
+        # have their own limit, `max_holds` in a row, so occluded frames do not use up the descent)
         while steps < c.descend_max_steps:
             k += 1
             if m.theta is None:
-                state, m = self._hold(result, "descend", k - 1, m, self.targets.x_place, state)
+                state, m = self._hold(result, "descend", k, m, self.targets.x_place, state)
                 continue
             steps += 1
-            k_rec = k - 1
             self._valid_frame(state)
             contact = ""
             if m.x_face is not None and m.x_face[2] - surface <= c.contact_margin and h <= c.contact_level + 1e-9:
@@ -684,10 +683,10 @@ class StampRoutine:
                 if drop < c.stall_fraction * last_drop and m.x_face[2] - surface <= c.stall_margin:
                     contact = f"stall: face moved {drop * 1e3:.1f} mm on a {last_drop * 1e3:.0f} mm step"
             x_level = self.targets.x_place + np.array([0.0, 0.0, h])
-            rec = self._record(result, "descend", k_rec, not contact, contact, m, x_level, state)
+            rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
             result.descent_true.append(rec.error_true)
             if contact:
-                result.contact_step, result.contact_reason = k_rec, contact
+                result.contact_step, result.contact_reason = k, contact
                 break
             self._outer(m, x_level, theta_ref, horizontal=True)
             prev_z = None if m.x_face is None else float(m.x_face[2])
