@@ -12,12 +12,16 @@ x_ref and the stamp face position measured by vision (hand board + the stamp's d
 With a `DitheredBody` as the arm (olfc.control.dither), every settled command ends with a decaying dither that
 erases the joint-friction history. In the descent it moves every joint, as in the approach, down to
 `contact_level` above the paper (a dither kept to the null space of ∂z_face/∂θ there made the first 10 mm level
-land 6–35 mm off). From `contact_level` down to `final_level` it only swings the face horizontally, at constant
-height and tilt (the columns of the inverse 5-constraint Jacobian), so it clears the paper while it still erases
-the friction; at `final_level` up to `final_level_steps` feedback steps bring the face within `final_level_tol`
-of x_place. The commands onto the paper are plain (a dither in contact would smear the imprint): the first aims at
-the paper, each further one `touchdown_step` lower, so the face meets the paper slowly; the dither is off in the
-press and when relaxing after an abort.
+land 6–35 mm off). From `contact_level` down it is the upward dither (`near_dither="upward"`,
+`stamp_task.placement.upward_dither_pattern`): the same every-joint swings, each shifted up by more than it lowers
+the face, so the face only rises from its target while the friction is erased. (`near_dither="swing"`, the earlier
+pattern, swings the face 5 mm horizontally: too little to free the joints, which then stood still for up to 9
+commands at the last level.) At `final_level` the fine placement (`fine_placement`, `stamp_task.placement`) replaces
+the joint-space feedback: task-space steps on the vision-measured face position with a gain matrix learned from
+each move, up to `final_level_steps` of them, until the face is within `final_level_tol` of x_place; then one more
+dithered step to `touchdown_hover` above the paper. If that does not touch, the commands onto the paper are plain (a
+dither in contact would smear the imprint): the first aims at the paper, each further one `touchdown_step` lower, so
+the face meets the paper slowly; the dither is off in the press and when relaxing after an abort.
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
 the paper, a stall near the paper (a descent step that moved the face less than `stall_fraction` of it,
@@ -50,6 +54,7 @@ from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
 from stamp_task.estimation import JointEstimator
 from stamp_task.imprint import ImprintRecorder
+from stamp_task.placement import SecantPlacer, face_move_lengths, upward_dither_pattern
 from stamp_task.press import press_tensions, tension_length_delta
 from stamp_task.scene import SceneConfig
 from stamp_task.targets import StampIK, StampTargets
@@ -90,11 +95,14 @@ class RoutineConfig:
     stall_margin: a stall counts as contact only with the measured face at most this far above the paper (higher
     up, joint friction holds the arm in the air and the feedback goes on); contact_tension: contact when a tension
     exceeds it;
-    level_swing: horizontal swing [m] of the dither from `contact_level` down (0 = plain commands there);
+    near_dither: the dither from `contact_level` down: "upward" (every joint, shifted up by `upward_margin` [m/rad]
+    beyond first order) or "swing" (horizontal swings of `level_swing` [m]; 0 = plain commands there);
     final_level: height [m] of the last level above the paper; final_level_tol / final_level_steps: horizontal
-    tolerance and step limit there (the other levels: level_tol / level_max_steps); touchdown_depth: the first
-    command after the final level aims this far below the paper, each further one `touchdown_step` lower (to at most
-    `descend_step` below the paper) until contact;
+    tolerance and step limit there (the other levels: level_tol / level_max_steps); fine_placement: task-space steps
+    with a learned gain at the final level and onto the paper (`stamp_task.placement`) instead of joint-space
+    feedback; touchdown_hover: one dithered step to this height [m] above the paper after the final level (0 = none);
+    touchdown_depth: the first plain command after that aims this far below the paper, each further one
+    `touchdown_step` lower (to at most `descend_step` below the paper) until contact;
     press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
     press_servo_steps, press_max_tension [N]: the force press; lift_force [N], lift_ramp: upward face force (tensions)
     that takes the face off the paper after the press, reached in `lift_ramp` equal steps (0 N = none);
@@ -123,11 +131,15 @@ class RoutineConfig:
     stall_fraction: float = 0.3
     stall_margin: float = 0.003
     level_swing: float = 0.005
+    near_dither: str = "upward"
+    upward_margin: float = 0.05
     final_level: float = 0.004
-    final_level_tol: float = 0.002
+    final_level_tol: float = 0.001
+    fine_placement: bool = True
     touchdown_depth: float = 0.0
     touchdown_step: float = 0.002
-    final_level_steps: int = 4
+    touchdown_hover: float = 0.0005
+    final_level_steps: int = 6
     contact_tension: float = 600.0
     press_depth: float = 0.010
     press_mode: str = "force"
@@ -163,6 +175,11 @@ class RoutineConfig:
             raise OlfcError(
                 f"descend_step and touchdown_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, "
                 f"{self.touchdown_step}, {self.press_depth}"
+            )
+        if self.near_dither not in ("upward", "swing") or not self.upward_margin >= 0:
+            raise OlfcError(
+                f"near_dither must be 'upward' or 'swing' and upward_margin >= 0, got {self.near_dither!r}, "
+                f"{self.upward_margin}"
             )
         if self.press_mode not in ("force", "offset"):
             raise OlfcError(f"press_mode must be 'force' or 'offset', got {self.press_mode!r}")
@@ -351,6 +368,7 @@ class StampRoutine:
         self.face_site = arm.model.site("stamp_face").id
         self.recorder = ImprintRecorder(arm.model, arm.data, self.T_body_world)
         self.shift, self.tilt = np.zeros(3), np.zeros(2)  # outer-loop IK target shift [m] and tilt [rad]; reset per run
+        self.placer = SecantPlacer()  # fine placement at the final level and onto the paper; reset per run
         # Reachability of every target before anything moves (raises UnreachableTargetError).
         self.theta_ref = ik.solve(targets.x_ref, np.deg2rad(WAYPOINTS_DEG[-1])).theta
         self.theta_place = ik.solve(targets.x_place, self.theta_ref).theta
@@ -399,15 +417,22 @@ class StampRoutine:
         if self.dither is None:
             return
         c = self.config
+        self.dither.bias = self.dither.bias_direction = None
         if h > c.contact_level + 1e-9:
             self.dither.directions, self.dither.scale = np.eye(5), 1.0
             self.dither.theta_hint = self.theta_ref
             return
-        J = None if h <= 1e-9 or c.level_swing <= 0 else self.ik.pose_jacobian(theta_ref)
+        upward = c.near_dither == "upward"
+        J = None if h <= 1e-9 or (c.level_swing <= 0 and not upward) else self.ik.pose_jacobian(theta_ref)
         if J is None or np.linalg.cond(J) > 1e3:
             self.dither.scale = 0.0
             return
         J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)
+        if upward:  # every joint, each swing shifted up by more than it moves the face down (`stamp_task.placement`)
+            d = self.dither
+            d.directions, d.bias_direction, d.bias = upward_dither_pattern(J, c.upward_margin)
+            d.scale, d.theta_hint = 1.0, theta_ref
+            return
         self.dither.directions = J_inv[:, :2].T * (c.level_swing / self.dither.config.amplitude)
         self.dither.scale = 1.0
         self.dither.theta_hint = theta_ref
@@ -469,6 +494,7 @@ class StampRoutine:
         pose with a valid estimate (or, with none, lengthens every muscle by `relief_step`) before re-measuring."""
         c = self.config
         self._holds += 1
+        self.placer.forget()  # the arm may move back below: the last move's outcome is not measured
         self._record(result, phase, k, False, f"hold: {m.reason}", m, x_target, state)
         if self._holds > c.max_holds:
             raise _Abort(state, f"no valid estimate in {self._holds} consecutive frames ({m.reason})")
@@ -616,6 +642,7 @@ class StampRoutine:
         """The whole routine; returns the record (never raises on tension stops or lost frames)."""
         result = RoutineResult(theta_ref=self.theta_ref)
         self.shift, self.tilt = np.zeros(3), np.zeros(2)
+        self.placer = SecantPlacer()  # the fine placement's gain is learned afresh in every run
         self._holds = 0  # consecutive frames without a valid estimate (per phase)
         self._valid_lengths: np.ndarray | None = None
         self._stuck = (0, 0)  # consecutive failed frames at this pose: (board seen but rejected, board not seen)
@@ -697,16 +724,28 @@ class StampRoutine:
                 last_level = h <= c.final_level + 1e-9
                 tol = c.final_level_tol if last_level else c.level_tol
                 max_steps = c.final_level_steps if last_level else c.level_max_steps
-                if steps == 1 or e_xy <= tol or at_level >= max_steps:
-                    at_level = 0  # after the final level: onto the paper
-                    h = -c.touchdown_depth if last_level else max(h - c.descend_step, c.final_level)
+                hover = c.touchdown_hover > 0 and h <= c.touchdown_hover + 1e-9
+                if steps == 1 or e_xy <= tol or at_level >= max_steps or hover:
+                    at_level = 0  # after the final level: the hover just above the paper (if any), then onto it
+                    if not last_level:
+                        h = max(h - c.descend_step, c.final_level)
+                    else:
+                        h = c.touchdown_hover if c.touchdown_hover > 0 and not hover else -c.touchdown_depth
             else:  # at or below the paper without contact: `touchdown_step` lower each time, to `descend_step` below
                 h = max(h - c.touchdown_step, -c.descend_step)
             # at the lowest aim the level stays while the feedback keeps pushing: expect a full step's drop again
             last_drop = h_prev - h if h < h_prev - 1e-9 else (c.touchdown_step if h <= 1e-9 else 0.0)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             self._descent_dither(h, theta_ref)
-            out, state = self.feedback_step(state, theta_ref, m, result)
+            if c.fine_placement and h <= c.final_level + 1e-9 and m.x_face is not None:
+                # task-space steps with the secant gain (`stamp_task.placement`): dithered ones at the final level
+                # teach it; the plain ones onto the paper aim the whole way (gain 1) and do not
+                x_aim = self.targets.x_place + np.array([0.0, 0.0, h])
+                far = h > c.touchdown_hover + 1e-9
+                u = self.placer.step(m.x_face, x_aim, learn=h > 1e-9, gain=None if far else 1.0)
+                out, state = self._execute(state, face_move_lengths(self.geo, self.ik, m.theta, u), result)
+            else:
+                out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped
             m = self.source.measure(state)
         if result.contact_step is None:

@@ -54,6 +54,9 @@ class DitheredBody:
 
     `enabled` switches the dither off (e.g. in contact, where it would slide the stamp); `scale` multiplies
     the amplitude; `directions` (k, 5) are the joint directions cycled through (default: each joint).
+    `bias_direction` (5,) [rad per unit] with `bias` (k,) ≥ 0 shifts both half-cycles of direction k by
+    a · bias[k] · bias_direction (a: that cycle's amplitude [rad]): a one-sided dither, e.g. one that moves the
+    stamp only upward from its target near a surface (the shift decays with a, so it still ends at the target).
     A tension-limit stop during a dither half-cycle ends the dither; the target is then commanded plainly.
     """
 
@@ -81,6 +84,8 @@ class DitheredBody:
     def reset(self, theta_hint: np.ndarray | None = None) -> None:
         """Back to the full pattern: enabled, scale 1, every joint direction; optionally a new `theta_hint` [rad]."""
         self.enabled, self.scale, self.directions = True, 1.0, np.eye(5)
+        self.bias: np.ndarray | None = None
+        self.bias_direction: np.ndarray | None = None
         if theta_hint is not None:
             self.theta_hint = np.asarray(theta_hint, float)
 
@@ -127,14 +132,19 @@ class DitheredBody:
             return self.body.command(length_ref, duration, settle)
         target = np.asarray(length_ref, float)
         self.body.command(target, duration, settle=False)
-        patterns = self.geo.jacobian(self.theta_hint) @ self.directions.T  # (10, k): lengths per unit direction
+        G = self.geo.jacobian(self.theta_hint)
+        patterns = G @ self.directions.T  # (10, k): lengths per unit direction
+        shifts = np.zeros_like(patterns)  # (10, k): the one-sided shift per unit amplitude
+        if self.bias is not None and self.bias_direction is not None:
+            shifts = np.outer(G @ self.bias_direction, np.asarray(self.bias, float))
         lo, hi = self.body.length_range.T
         self.dithers += 1
         try:
             for k in range(c.cycles):
-                p = patterns[:, k % patterns.shape[1]] * amplitude * c.decay**k
+                a = amplitude * c.decay**k
+                p, shift = patterns[:, k % patterns.shape[1]] * a, shifts[:, k % patterns.shape[1]] * a
                 for sign in (1.0, -1.0):
-                    self.body.command(np.clip(target + sign * p, lo, hi), c.half_cycle_s, settle=False)
+                    self.body.command(np.clip(target + shift + sign * p, lo, hi), c.half_cycle_s, settle=False)
         except TensionLimitError:
             self.dither_stops += 1
         return self.body.command(target, c.half_cycle_s, settle=True)

@@ -353,14 +353,15 @@ def test_short_end_to_end(tmp_path):
             RoutineConfig(**bad)
 
 
-def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_the_paper(scene_arm):
-    """Down to `contact_level` the dither moves every joint; from there to the last level above the paper its
-    swings move the face only horizontally (design model: no height or tilt change, first order); the commands
-    onto the paper and the press are plain."""
+@pytest.mark.parametrize("near_dither", ["upward", "swing"])
+def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_it(scene_arm, near_dither):
+    """Down to `contact_level` the dither moves every joint; from there to the hover above the paper it either moves
+    every joint shifted upward ("upward": no half-cycle lowers the face, design model, first order) or swings the face
+    only horizontally ("swing": no height or tilt change); the commands onto the paper and the press are plain."""
     from olfc.control.dither import DitherConfig, DitheredBody
 
     class _SpyDither(DitheredBody):
-        """Logs (enabled, scale, directions, theta_hint) of every settled command."""
+        """Logs (enabled, scale, directions, theta_hint, bias, bias_direction) of every settled command."""
 
         def __init__(self, *a, **k):
             super().__init__(*a, **k)
@@ -368,7 +369,8 @@ def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_th
 
         def command(self, length_ref, duration=3.0, settle=True):
             if settle:
-                self.log.append((self.enabled, self.scale, self.directions.copy(), self.theta_hint.copy()))
+                bias = None if self.bias is None else (self.bias.copy(), self.bias_direction.copy())
+                self.log.append((self.enabled, self.scale, self.directions.copy(), self.theta_hint.copy(), bias))
             return super().command(length_ref, duration, settle)
 
     arm, geo, scene_cfg = scene_arm
@@ -377,23 +379,34 @@ def test_descent_dither_moves_every_joint_then_only_horizontally_and_stops_at_th
     body = _SpyDither(counter, geo, DitherConfig(cycles=2))
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: False)
-    cfg = RoutineConfig(approach_steps=2, descend_max_steps=14, rock_cycles=0)
+    cfg = RoutineConfig(approach_steps=2, descend_max_steps=14, rock_cycles=0, near_dither=near_dither)
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted
     heights = [r.height_true for r in result.steps if r.phase == "descend"]
-    every = [e for e in body.log if e[0] and e[1] > 0 and np.array_equal(e[2], np.eye(5))]
-    horizontal = [e for e in body.log if e[0] and e[1] > 0 and not np.array_equal(e[2], np.eye(5))]
+    active = [e for e in body.log if e[0] and e[1] > 0]
+    every = [e for e in active if np.array_equal(e[2], np.eye(5)) and e[4] is None]
+    near = [e for e in active if not np.array_equal(e[2], np.eye(5)) or e[4] is not None]
     approach_cmds = sum(1 for r in result.steps if r.phase == "approach" and r.commanded)
     # 5 waypoints + the approach commands, then at least the 40, 30 and 20 mm levels of the descent
     assert len(every) >= len(WAYPOINTS_DEG) + approach_cmds + 3, (len(every), approach_cmds)
-    assert horizontal, "no horizontal dither at the last level"
-    for _, _, d, theta in horizontal:
-        moved = ik.pose_jacobian(theta) @ d.T  # (5, 2): face x, y, z and axis x, y per unit swing
-        assert np.allclose(moved[2:], 0.0, atol=1e-9)
-        np.testing.assert_allclose(np.abs(moved[:2]), cfg.level_swing / body.config.amplitude * np.eye(2), atol=1e-9)
-    assert any(on and sc == 0.0 for on, sc, _, _ in body.log), heights  # onto the paper: plain
-    assert any(not on for on, _, _, _ in body.log)  # press: off
+    assert near, "no near-paper dither"
+    for _, _, d, theta, bias in near:
+        J = ik.pose_jacobian(theta)
+        if near_dither == "swing":
+            assert bias is None
+            moved = J @ d.T  # (5, 2): face x, y, z and axis x, y per unit swing
+            assert np.allclose(moved[2:], 0.0, atol=1e-9)
+            swing = cfg.level_swing / body.config.amplitude
+            np.testing.assert_allclose(np.abs(moved[:2]), swing * np.eye(2), atol=1e-9)
+        else:
+            w, b = bias
+            np.testing.assert_allclose(d, np.eye(5))
+            np.testing.assert_allclose(J @ b, [0.0, 0.0, 1.0, 0.0, 0.0], atol=1e-9)  # the shift lifts the face only
+            lowest = w * (J[2] @ b) - np.abs(J[2])  # per unit amplitude, the lower half-cycle of each joint [m/rad]
+            assert (lowest >= cfg.upward_margin - 1e-9).all(), lowest
+    assert any(on and sc == 0.0 for on, sc, _, _, _ in body.log), heights  # onto the paper: plain
+    assert any(not on for on, _, _, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
     np.testing.assert_allclose(body.theta_hint, routine.theta_ref)
 
