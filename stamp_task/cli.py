@@ -234,6 +234,21 @@ PRESS_HELP = (
     "10 mm below the paper, tilted +-3 deg (the earlier press: its model error slides the face) (default %(default)s)"
 )
 PRESS_FORCE_HELP = "face force [N] of the force press, 0-60 (default %(default)s)"
+NEAR_PAPER_MODES = ("placement", "feedback")
+#: `--near-paper feedback`: the routine settings of stop 8 near the paper
+FEEDBACK_NEAR_PAPER = {
+    "near_dither": "swing",
+    "fine_placement": False,
+    "touchdown_hover": 0.0,
+    "final_level_tol": 0.002,
+    "final_level_steps": 4,
+}
+NEAR_PAPER_HELP = (
+    "the last levels above the paper: 'placement' = the upward dither (every joint, shifted so the face only rises), "
+    "task-space steps with a learned gain on the vision face position at the last level, and a dithered hover "
+    "0.5 mm above the paper; 'feedback' = the earlier joint-space feedback with 5 mm horizontal swings and plain "
+    "steps from 4 mm onto the paper (default %(default)s)"
+)
 GIMBAL_HELP = (
     "stiffness [N·m/rad] of the stamp face's self-aligning mount (two spring hinges, ±20 deg, like a stamp's foam "
     "cushion or a hand's grip); 0 = the face fixed rigidly to the forearm (default %(default)s)"
@@ -264,10 +279,13 @@ class TaskConfig:
     stamp_gimbal: float = 0.3
     press: str = "force"
     press_force_n: float = 20.0
+    near_paper: str = "placement"
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
 
+        if self.near_paper not in NEAR_PAPER_MODES:
+            raise OlfcError(f"--near-paper must be one of {NEAR_PAPER_MODES}, got {self.near_paper!r}")
         if self.press not in PRESS_MODES:
             raise OlfcError(f"--press must be one of {PRESS_MODES}, got {self.press!r}")
         if not 0.0 < self.press_force_n <= 60.0:
@@ -405,11 +423,13 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             config.occlude_fraction,
             np.random.default_rng(config.seed + 7),
         )
+    near = {} if config.near_paper == "placement" else FEEDBACK_NEAR_PAPER
     routine_cfg = RoutineConfig(
         approach_steps=config.approach_steps,
         descend_max_steps=config.descend_max_steps,
         press_mode=config.press,
         press_force=config.press_force_n,
+        **near,
     )
 
     handle = None
@@ -673,6 +693,7 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
+    p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     args = p.parse_args(argv)
     try:
         cfg = TaskConfig(
@@ -693,6 +714,7 @@ def task_main(argv: list[str] | None = None) -> int:
             stamp_gimbal=args.stamp_gimbal,
             press=args.press,
             press_force_n=args.press_force,
+            near_paper=args.near_paper,
         )
         m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
     except (OlfcError, ValueError, OSError) as exc:

@@ -124,11 +124,21 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
-    from stamp_task.cli import GIMBAL_HELP, PRESS_FORCE_HELP, PRESS_HELP, PRESS_MODES, TaskConfig, run_task
+    from stamp_task.cli import (
+        GIMBAL_HELP,
+        NEAR_PAPER_HELP,
+        NEAR_PAPER_MODES,
+        PRESS_FORCE_HELP,
+        PRESS_HELP,
+        PRESS_MODES,
+        TaskConfig,
+        run_task,
+    )
 
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
+    p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     args = p.parse_args(argv)
     from calibration.cli import CalibrateConfig, run_calibration
 
@@ -149,6 +159,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 stamp_gimbal=args.stamp_gimbal,
                 press=args.press,
                 press_force_n=args.press_force,
+                near_paper=args.near_paper,
                 width=args.width,
                 height=args.height,
             )

@@ -348,9 +348,16 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
-    for bad in ({"press_mode": "push"}, {"press_force": -1.0}, {"lift_ramp": 0}, {"touchdown_step": 0.0}):
+    bad_configs = ({"press_mode": "push"}, {"press_force": -1.0}, {"lift_ramp": 0}, {"touchdown_step": 0.0})
+    for bad in (*bad_configs, {"near_dither": "x"}, {"upward_margin": -0.01}):
         with pytest.raises(OlfcError):
             RoutineConfig(**bad)
+    from stamp_task.cli import FEEDBACK_NEAR_PAPER, TaskConfig
+
+    with pytest.raises(OlfcError, match="near-paper"):
+        TaskConfig(near_paper="none")
+    earlier = RoutineConfig(**FEEDBACK_NEAR_PAPER)  # `--near-paper feedback`: the stop-8 settings
+    assert not earlier.fine_placement and earlier.near_dither == "swing" and earlier.touchdown_hover == 0.0
 
 
 @pytest.mark.parametrize("near_dither", ["upward", "swing"])
@@ -379,11 +386,21 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
     body = _SpyDither(counter, geo, DitherConfig(cycles=2))
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: False)
-    cfg = RoutineConfig(approach_steps=2, descend_max_steps=14, rock_cycles=0, near_dither=near_dither)
+    # joint-space feedback at the final level, no hover step and a 1 mm contact margin: the fine placement, the
+    # (dithered) hover or a low height reading at the final level may declare contact first, and then no plain command
+    # follows (`test_the_fine_placement_takes_the_final_level`)
+    cfg = RoutineConfig(
+        approach_steps=2,
+        descend_max_steps=16,
+        contact_margin=0.001,
+        rock_cycles=0,
+        near_dither=near_dither,
+        fine_placement=False,
+        touchdown_hover=0.0,
+    )
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted
-    heights = [r.height_true for r in result.steps if r.phase == "descend"]
     active = [e for e in body.log if e[0] and e[1] > 0]
     every = [e for e in active if np.array_equal(e[2], np.eye(5)) and e[4] is None]
     near = [e for e in active if not np.array_equal(e[2], np.eye(5)) or e[4] is not None]
@@ -405,10 +422,46 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
             np.testing.assert_allclose(J @ b, [0.0, 0.0, 1.0, 0.0, 0.0], atol=1e-9)  # the shift lifts the face only
             lowest = w * (J[2] @ b) - np.abs(J[2])  # per unit amplitude, the lower half-cycle of each joint [m/rad]
             assert (lowest >= cfg.upward_margin - 1e-9).all(), lowest
-    assert any(on and sc == 0.0 for on, sc, _, _, _ in body.log), heights  # onto the paper: plain
+    reasons = [(round(r.height_true, 4), r.reason) for r in result.steps if r.phase == "descend"]
+    assert any(on and sc == 0.0 for on, sc, _, _, _ in body.log), reasons  # onto the paper: plain
     assert any(not on for on, _, _, _, _ in body.log)  # press: off
     assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
     np.testing.assert_allclose(body.theta_hint, routine.theta_ref)
+
+
+def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
+    """With the defaults the final level's commands and the hover are task-space steps of the fine placement (toward
+    the level, then `touchdown_hover` above the paper), dithered ones teach its gain, and the routine still reaches
+    contact and presses."""
+    import stamp_task.routine as routine_module
+    from olfc.control.dither import DitherConfig, DitheredBody
+    from stamp_task.placement import SecantPlacer
+
+    calls = []
+
+    class _SpyPlacer(SecantPlacer):
+        def step(self, x_face, x_target, learn=True, gain=None):
+            calls.append((float(x_target[2]), learn, gain))
+            return super().step(x_face, x_target, learn, gain)
+
+    monkeypatch.setattr(routine_module, "SecantPlacer", _SpyPlacer)
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    body = DitheredBody(counter, geo, DitherConfig(cycles=2))
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _ScriptedSource(ik, counter, hidden=lambda i: False)
+    cfg = RoutineConfig(approach_steps=2, descend_max_steps=16, rock_cycles=0)
+    routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
+    result = routine.run()
+    assert not result.aborted and result.contact_step is not None, result.contact_reason
+    heights = np.array([z for z, _, _ in calls]) - PAPER_Z
+    assert len(calls) >= 2 and np.isclose(heights[0], cfg.final_level), heights
+    assert all(learn for h, (_, learn, _) in zip(heights, calls, strict=True) if h > 1e-9)  # dithered: learn
+    hover = [c for h, c in zip(heights, calls, strict=True) if np.isclose(h, cfg.touchdown_hover)]
+    assert all(gain == 1.0 for _, _, gain in hover)  # the hover aims the whole way
+    assert routine.placer.updates >= 1
+    assert any(r.phase == "press" for r in result.steps)
 
 
 def test_a_stall_high_above_the_paper_is_not_contact(scene_arm):
