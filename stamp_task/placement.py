@@ -12,8 +12,11 @@ landed where the hunt stopped. The fine placement closes the loop on the vision-
 
 B (3×3) maps the commanded face move to the observed one; it starts at the identity (the design model) and is
 corrected after every dithered move by Broyden's rank-one update, B += (Δx − B u) uᵀ / (uᵀ u), so the
-model's scale and direction errors (elastic muscles, wrong moment arms) are learned on the spot. Its singular
-values are kept within [`min_gain`, `max_gain`] so a noisy update cannot make the next step explode.
+model's scale and direction errors (elastic muscles, wrong moment arms) are learned on the spot. B is kept block
+diagonal, a horizontal 2×2 block and a vertical scale, each updated from its own part of the move: a full 3×3 B
+learned cross terms from a few noisy moves, and then turned the vertical hover step into a sideways command (the
+face moved 2–6 mm in the direction of that command's horizontal part on three measured runs). The singular values
+are kept within [`min_gain`, `max_gain`] so a noisy update cannot make the next step explode.
 
 The secant model needs a repeatable arm: a length command must have one outcome, not one per friction history.
 The every-joint dither (`olfc.control.dither`) gives that in free space, but its ±10° swings move the face by
@@ -104,15 +107,17 @@ class SecantPlacer:
         x0, u = self._pending
         self._pending = None
         c = self.config
-        if float(np.linalg.norm(u)) < c.min_update:
-            return
         dx = np.asarray(x_face, float) - x0
-        B = self.B + np.outer(dx - self.B @ u, u) / float(u @ u)
-        U, s, Vt = np.linalg.svd(B)
-        if np.linalg.det(U @ Vt) <= 0:  # an update that flips a direction is noise, not a model: keep B
-            return
-        self.B = U @ np.diag(np.clip(s, c.min_gain, c.max_gain)) @ Vt
-        self.updates += 1
+        for block in (slice(0, 2), slice(2, 3)):  # horizontal, vertical
+            ub, B = u[block], self.B[block, block]
+            if float(np.linalg.norm(ub)) < c.min_update:
+                continue
+            B = B + np.outer(dx[block] - B @ ub, ub) / float(ub @ ub)
+            U, s, Vt = np.linalg.svd(B)
+            if np.linalg.det(U @ Vt) <= 0:  # an update that flips a direction is noise, not a model: keep B
+                continue
+            self.B[block, block] = U @ np.diag(np.clip(s, c.min_gain, c.max_gain)) @ Vt
+            self.updates += 1
 
     def step(
         self, x_face: np.ndarray, x_target: np.ndarray, learn: bool = True, gain: float | None = None

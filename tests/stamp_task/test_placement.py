@@ -136,3 +136,13 @@ def test_the_upward_dither_only_raises_the_face(models, upward):
         assert (dz >= 0.05 * a - 1e-9).all()
     else:  # the control: the plain every-joint dither moves the face down by centimetres
         assert dz.min() < -0.01
+
+
+def test_a_vertical_move_that_drifts_sideways_teaches_no_cross_terms():
+    placer = SecantPlacer()
+    u = placer.step(np.zeros(3), np.array([0.0, 0.0, -0.004]))  # straight down
+    placer.step(np.array([0.002, 0.001, 0.5 * u[2]]), np.array([0.0, 0.0, -0.004]))  # went half as far, and sideways
+    assert placer.B[2, 2] == pytest.approx(0.5)
+    np.testing.assert_allclose(placer.B[:2, 2], 0.0)
+    np.testing.assert_allclose(placer.B[2, :2], 0.0)
+    np.testing.assert_allclose(placer.B[:2, :2], np.eye(2))  # no horizontal command: the horizontal block is kept
