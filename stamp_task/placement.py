@@ -12,11 +12,11 @@ landed where the hunt stopped. The fine placement closes the loop on the vision-
 
 B (3×3) maps the commanded face move to the observed one; it starts at the identity (the design model) and is
 corrected after every dithered move by Broyden's rank-one update, B += (Δx − B u) uᵀ / (uᵀ u), so the
-model's scale and direction errors (elastic muscles, wrong moment arms) are learned on the spot. B is kept block
-diagonal, a horizontal 2×2 block and a vertical scale, each updated from its own part of the move: a full 3×3 B
-learned cross terms from a few noisy moves, and then turned the vertical hover step into a sideways command (the
-face moved 2–6 mm in the direction of that command's horizontal part on three measured runs). The singular values
-are kept within [`min_gain`, `max_gain`] so a noisy update cannot make the next step explode.
+model's scale and direction errors (elastic muscles, wrong moment arms) are learned on the spot. The singular
+values are kept within [`min_gain`, `max_gain`] so a noisy update cannot make the next step explode.
+(`block_diagonal=True` keeps B as a horizontal 2×2 block and a vertical scale, each updated from its own part of
+the move, so no cross terms are learned from a few noisy moves; over five measured runs it placed the stamp worse
+than the full B in all five, so the full B is the default.)
 
 The secant model needs a repeatable arm: a length command must have one outcome, not one per friction history.
 The every-joint dither (`olfc.control.dither`) gives that in free space, but its ±10° swings move the face by
@@ -39,12 +39,14 @@ from stamp_task.targets import StampIK
 __all__ = ["PlacementConfig", "SecantPlacer", "face_move_lengths", "upward_dither_pattern"]
 
 
-def upward_dither_pattern(J: np.ndarray, margin: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def upward_dither_pattern(J: np.ndarray, margin: float = 0.3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The upward dither for `DitheredBody` from the 5-constraint pose Jacobian J (5, 5) (rows: face x, y, z [m/rad],
     axis x, y): (directions (5, 5): every joint, bias_direction (5,) [rad/m]: the joint move that lifts the face
     with x, y and the tilt held, bias (5,) [m/rad]: |∂z/∂θ_j| + `margin`). Per unit amplitude a, a half-cycle
     of joint j moves the face by ±a ∂z/∂θ_j and the shift by a · bias_j up, so the face ends at least
-    a · margin above its target (the margin also covers second order and the face's edge under a tilt)."""
+    a · margin above its target (first order). The margin covers second order, the face's edge under a tilt and
+    above all the true arm, which sags below the design model during the swings: with 0.05 m/rad the face touched
+    the paper for 7–33 s per run during these dithers (sweep of 9 runs), with 0.3 m/rad for 0–5 s."""
     J = np.asarray(J, float)
     if J.shape != (5, 5) or not np.isfinite(J).all() or np.linalg.cond(J) > 1e3 or not margin >= 0:
         raise OlfcError("upward dither needs a finite, regular (5, 5) pose Jacobian and a margin >= 0 m/rad")
@@ -65,13 +67,15 @@ def face_move_lengths(geo: GeometricModel, ik: StampIK, theta: np.ndarray, u: np
 class PlacementConfig:
     """gain: fraction of the (model-corrected) error commanded per step; max_step [m]: largest move per step;
     min_update [m]: smallest commanded move that updates B (smaller ones are dominated by vision noise);
-    min_gain / max_gain: bounds on B's singular values."""
+    min_gain / max_gain: bounds on B's singular values; block_diagonal: B as a horizontal 2×2 block and a vertical
+    scale (False: a full 3×3 B)."""
 
     gain: float = 0.8
     max_step: float = 0.008
     min_update: float = 0.0015
     min_gain: float = 0.3
     max_gain: float = 3.0
+    block_diagonal: bool = False
 
     def __post_init__(self) -> None:
         if not 0 < self.gain <= 1 or not self.max_step > 0 or not self.min_update >= 0:
@@ -108,7 +112,8 @@ class SecantPlacer:
         self._pending = None
         c = self.config
         dx = np.asarray(x_face, float) - x0
-        for block in (slice(0, 2), slice(2, 3)):  # horizontal, vertical
+        blocks = (slice(0, 2), slice(2, 3)) if c.block_diagonal else (slice(0, 3),)  # horizontal, vertical / all
+        for block in blocks:
             ub, B = u[block], self.B[block, block]
             if float(np.linalg.norm(ub)) < c.min_update:
                 continue

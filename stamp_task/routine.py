@@ -132,7 +132,7 @@ class RoutineConfig:
     stall_margin: float = 0.003
     level_swing: float = 0.005
     near_dither: str = "upward"
-    upward_margin: float = 0.05
+    upward_margin: float = 0.3
     final_level: float = 0.004
     final_level_tol: float = 0.001
     fine_placement: bool = True

@@ -138,11 +138,15 @@ def test_the_upward_dither_only_raises_the_face(models, upward):
         assert dz.min() < -0.01
 
 
-def test_a_vertical_move_that_drifts_sideways_teaches_no_cross_terms():
-    placer = SecantPlacer()
+@pytest.mark.parametrize("block_diagonal", [True, False])
+def test_a_vertical_move_that_drifts_sideways_teaches_no_cross_terms(block_diagonal):
+    placer = SecantPlacer(PlacementConfig(block_diagonal=block_diagonal))  # the default is the full B
     u = placer.step(np.zeros(3), np.array([0.0, 0.0, -0.004]))  # straight down
     placer.step(np.array([0.002, 0.001, 0.5 * u[2]]), np.array([0.0, 0.0, -0.004]))  # went half as far, and sideways
-    assert placer.B[2, 2] == pytest.approx(0.5)
-    np.testing.assert_allclose(placer.B[:2, 2], 0.0)
-    np.testing.assert_allclose(placer.B[2, :2], 0.0)
-    np.testing.assert_allclose(placer.B[:2, :2], np.eye(2))  # no horizontal command: the horizontal block is kept
+    if block_diagonal:
+        assert placer.B[2, 2] == pytest.approx(0.5)
+        np.testing.assert_allclose(placer.B[:2, 2], 0.0)
+        np.testing.assert_allclose(placer.B[2, :2], 0.0)
+        np.testing.assert_allclose(placer.B[:2, :2], np.eye(2))  # no horizontal command: the horizontal block is kept
+    else:  # a full B (the default) takes the drift as a cross term
+        assert np.abs(placer.B[:2, 2]).min() > 0.1
