@@ -188,6 +188,10 @@ class RoutineConfig:
                 f"press_force and rock_moment must be >= 0, press_servo_steps and lift_ramp >= 1, got "
                 f"{self.press_force}, {self.rock_moment}, {self.press_servo_steps}, {self.lift_ramp}"
             )
+        if not 0 <= self.touchdown_hover < self.final_level:
+            raise OlfcError(
+                f"touchdown_hover must be within [0, final_level), got {self.touchdown_hover} m ({self.final_level} m)"
+            )
         if not self.final_level > 0 or not self.level_swing >= 0 or self.final_level_steps < 1:
             raise OlfcError(
                 f"final_level must be > 0 m, level_swing >= 0 m and final_level_steps >= 1, got {self.final_level}, "
@@ -737,13 +741,19 @@ class StampRoutine:
             last_drop = h_prev - h if h < h_prev - 1e-9 else (c.touchdown_step if h <= 1e-9 else 0.0)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
             self._descent_dither(h, theta_ref)
+            delta = None
             if c.fine_placement and h <= c.final_level + 1e-9 and m.x_face is not None:
-                # task-space steps with the secant gain (`stamp_task.placement`): dithered ones at the final level
-                # teach it; the plain ones onto the paper aim the whole way (gain 1) and do not
+                # task-space steps with the secant gain (`stamp_task.placement`): dithered ones (the final level,
+                # the hover) teach it; the hover and the plain ones onto the paper aim the whole way (gain 1)
                 x_aim = self.targets.x_place + np.array([0.0, 0.0, h])
                 far = h > c.touchdown_hover + 1e-9
                 u = self.placer.step(m.x_face, x_aim, learn=h > 1e-9, gain=None if far else 1.0)
-                out, state = self._execute(state, face_move_lengths(self.geo, self.ik, m.theta, u), result)
+                try:
+                    delta = face_move_lengths(self.geo, self.ik, m.theta, u)
+                except OlfcError:  # near a singular posture: the joint-space step below instead
+                    self.placer.forget()
+            if delta is not None:
+                out, state = self._execute(state, delta, result)
             else:
                 out, state = self.feedback_step(state, theta_ref, m, result)
             rec.stopped = out.stopped

@@ -349,7 +349,7 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
     bad_configs = ({"press_mode": "push"}, {"press_force": -1.0}, {"lift_ramp": 0}, {"touchdown_step": 0.0})
-    for bad in (*bad_configs, {"near_dither": "x"}, {"upward_margin": -0.01}):
+    for bad in (*bad_configs, {"near_dither": "x"}, {"upward_margin": -0.01}, {"touchdown_hover": 0.004}):
         with pytest.raises(OlfcError):
             RoutineConfig(**bad)
     from stamp_task.cli import FEEDBACK_NEAR_PAPER, TaskConfig
