@@ -148,7 +148,7 @@ class RoutineConfig:
     press_servo_steps: int = 3
     press_max_tension: float = 400.0
     lift_force: float = 30.0
-    lift_ramp: int = 3
+    lift_ramp: int = 6
     rock_deg: float = 3.0
     rock_cycles: int = 1
     c_length: float = 0.1
