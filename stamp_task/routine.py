@@ -431,12 +431,12 @@ class StampRoutine:
         if J is None or np.linalg.cond(J) > 1e3:
             self.dither.scale = 0.0
             return
-        J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)
         if upward:  # every joint, each swing shifted up by more than it moves the face down (`stamp_task.placement`)
             d = self.dither
             d.directions, d.bias_direction, d.bias = upward_dither_pattern(J, c.upward_margin)
             d.scale, d.theta_hint = 1.0, theta_ref
             return
+        J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)
         self.dither.directions = J_inv[:, :2].T * (c.level_swing / self.dither.config.amplitude)
         self.dither.scale = 1.0
         self.dither.theta_hint = theta_ref
