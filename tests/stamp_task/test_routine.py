@@ -106,6 +106,18 @@ class _StepController:
         return 0.5 * (self.geo.lengths(theta_ref) - self.geo.lengths(state.theta))
 
 
+def _dithered_scene(scene_arm, body_cls):
+    """The reset scene arm behind a command counter, wrapped in `body_cls` (a DitheredBody, 2 cycles), with the stamp
+    IK and a joint-sensor source that sees every frame: (body, ik, source)."""
+    from olfc.control.dither import DitherConfig
+
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    return body_cls(counter, geo, DitherConfig(cycles=2)), ik, _ScriptedSource(ik, counter, hidden=lambda i: False)
+
+
 def _routine(arm, geo, scene_cfg, source, controller, cfg):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))  # the desk marker's plate is 1 mm thick
@@ -365,7 +377,7 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
     """Down to `contact_level` the dither moves every joint; from there to the hover above the paper it either moves
     every joint shifted upward ("upward": no half-cycle lowers the face, design model, first order) or swings the face
     only horizontally ("swing": no height or tilt change); the commands onto the paper and the press are plain."""
-    from olfc.control.dither import DitherConfig, DitheredBody
+    from olfc.control.dither import DitheredBody
 
     class _SpyDither(DitheredBody):
         """Logs (enabled, scale, directions, theta_hint, bias, bias_direction) of every settled command."""
@@ -380,12 +392,8 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
                 self.log.append((self.enabled, self.scale, self.directions.copy(), self.theta_hint.copy(), bias))
             return super().command(length_ref, duration, settle)
 
-    arm, geo, scene_cfg = scene_arm
-    arm.reset()
-    counter = _CountingArm(arm)
-    body = _SpyDither(counter, geo, DitherConfig(cycles=2))
-    ik = StampIK(scene_cfg.stamp_face_center_hand)
-    source = _ScriptedSource(ik, counter, hidden=lambda i: False)
+    body, ik, source = _dithered_scene(scene_arm, _SpyDither)
+    _, geo, scene_cfg = scene_arm
     # joint-space feedback at the final level, no hover step and a 1 mm contact margin: the fine placement, the
     # (dithered) hover or a low height reading at the final level may declare contact first, and then no plain command
     # follows (`test_the_fine_placement_takes_the_final_level`)
@@ -434,7 +442,7 @@ def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
     the level, then `touchdown_hover` above the paper), dithered ones teach its gain, and the routine still reaches
     contact and presses."""
     import stamp_task.routine as routine_module
-    from olfc.control.dither import DitherConfig, DitheredBody
+    from olfc.control.dither import DitheredBody
     from stamp_task.placement import SecantPlacer
 
     calls = []
@@ -445,12 +453,8 @@ def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
             return super().step(x_face, x_target, learn, gain)
 
     monkeypatch.setattr(routine_module, "SecantPlacer", _SpyPlacer)
-    arm, geo, scene_cfg = scene_arm
-    arm.reset()
-    counter = _CountingArm(arm)
-    body = DitheredBody(counter, geo, DitherConfig(cycles=2))
-    ik = StampIK(scene_cfg.stamp_face_center_hand)
-    source = _ScriptedSource(ik, counter, hidden=lambda i: False)
+    body, _, source = _dithered_scene(scene_arm, DitheredBody)
+    _, geo, scene_cfg = scene_arm
     cfg = RoutineConfig(approach_steps=2, descend_max_steps=16, rock_cycles=0)
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
