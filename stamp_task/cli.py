@@ -271,7 +271,7 @@ class TaskConfig:
     occlude_fraction: float = 0.0
     joint_sensors: bool = False
     approach_steps: int = 15
-    descend_max_steps: int = 16
+    descend_max_steps: int = 24
     saved_frames: int = 6
     variant: str = "B"
     slack_takeup: bool = False
@@ -507,6 +507,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             "contact_reason": result.contact_reason,
             "holds": result.holds,
             "recoveries": result.recoveries,
+            "touchdown_retries": result.touchdown_retries,
             "guard_stops": result.guard_stops,
             "aborted": result.aborted,
             "abort_reason": result.abort_reason,

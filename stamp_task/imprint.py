@@ -40,6 +40,9 @@ GOAL_CENTER_M = 0.002
 GOAL_MIN_COVERAGE = 0.5
 GOAL_MIN_PEAK_FORCE_N = 10.0
 GOAL_MAX_SMEAR_M = 0.002
+#: [m] lift contacts of one sphere closer than this to the last one kept are not stored (a face held on the paper
+#: for a minute would otherwise store every tick: the smear's pairwise distances then took minutes)
+LIFT_POINT_STEP = 1e-5
 
 
 @dataclass(frozen=True)
@@ -178,6 +181,7 @@ class ImprintRecorder:
         self._lift: object | None = None  # the arm while the lift is watched
         self._lift_s = 0.0
         self._lift_points: list[tuple[int, np.ndarray]] = []  # (sphere index, contact xy [m]) during the lift
+        self._lift_last: dict[int, np.ndarray] = {}  # last kept lift contact point [m] per sphere
 
     # ------------------------------------------------------------------ stray marks (before the press)
     def watch(self, arm, x_place: np.ndarray, dithering=lambda: False) -> None:
@@ -221,7 +225,11 @@ class ImprintRecorder:
         contacts = list(self._face_contacts())
         if contacts:
             self._lift_s += dt
-            self._lift_points.extend((k, p[:2].copy()) for k, _, p in contacts)
+            for k, _, p in contacts:  # a point is kept once it moved LIFT_POINT_STEP from the last one kept
+                last = self._lift_last.get(k)
+                if last is None or float(np.hypot(*(p[:2] - last))) > LIFT_POINT_STEP:
+                    self._lift_last[k] = p[:2].copy()
+                    self._lift_points.append((k, self._lift_last[k]))
 
     def _observe_tick(self) -> None:
         now = float(self.data.time)

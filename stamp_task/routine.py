@@ -32,8 +32,10 @@ same with a moment of ± `rock_moment` about body x and y through the face centr
 each reached by a few tension-servo commands at fixed joint angles. (`press_mode="offset"`, the earlier press, sends
 the design-model length change from the IK at the contact height to the IK `press_depth` below the paper, tilted
 ± `rock_deg`: in contact the arm cannot move, and that offset's model error slid the face over the paper.) Then the
-lift: back to the lengths at contact, tensions for an upward face force of `lift_force` (the face leaves the paper
-before any sideways move), then one feedback step per level up to x_ref. Frames: body (torso) frame; SI units
+lift: the press force ramped down to zero and on to an upward face force of `lift_force` by the same tension servo
+(`release_steps`, then `lift_ramp` steps; the face leaves the paper before any sideways move), then one feedback
+step per level up to x_ref. (Until stop 9 the press was released by going back to the lengths at contact in one
+command; that slid the face 2–3 mm over the paper on some runs.) Frames: body (torso) frame; SI units
 inside.
 """
 
@@ -96,16 +98,22 @@ class RoutineConfig:
     up, joint friction holds the arm in the air and the feedback goes on); contact_tension: contact when a tension
     exceeds it;
     near_dither: the dither from `contact_level` down: "upward" (every joint, shifted up by `upward_margin` [m/rad]
-    beyond first order) or "swing" (horizontal swings of `level_swing` [m]; 0 = plain commands there);
+    beyond first order, its amplitude times `near_dither_scale`) or "swing" (horizontal swings of `level_swing` [m];
+    0 = plain commands there);
     final_level: height [m] of the last level above the paper; final_level_tol / final_level_steps: horizontal
     tolerance and step limit there (the other levels: level_tol / level_max_steps); fine_placement: task-space steps
     with a learned gain at the final level and onto the paper (`stamp_task.placement`) instead of joint-space
     feedback; touchdown_hover: one dithered step to this height [m] above the paper after the final level (0 = none);
     touchdown_depth: the first plain command after that aims this far below the paper, each further one
-    `touchdown_step` lower (to at most `descend_step` below the paper) until contact;
+    `touchdown_step` lower (to at most `descend_step` below the paper) until contact; touchdown_tol /
+    touchdown_retries: with the fine placement, a contact with the vision-measured face farther than `touchdown_tol`
+    [m] (horizontal) from x_place is not pressed: the face goes back up to the final level and is placed again, at
+    most `touchdown_retries` times;
     press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
-    press_servo_steps, press_max_tension [N]: the force press; lift_force [N], lift_ramp: upward face force (tensions)
-    that takes the face off the paper after the press, reached in `lift_ramp` equal steps (0 N = none);
+    press_servo_steps, press_max_tension [N]: the force press; release_steps: tension-servo steps that ramp the force
+    press down to zero face force (0 = back to the lengths at contact in one command, as the offset press always
+    does); lift_force [N], lift_ramp: upward face force (tensions) that takes the face off the paper after the
+    press, reached in `lift_ramp` equal steps (0 N = none);
     press_depth [m], rock_deg [deg]: the offset press (press_depth also sets the IK point below the paper checked for
     reachability); rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
@@ -123,7 +131,7 @@ class RoutineConfig:
     near_error: float = 0.01
     near_gain: float = 0.5
     descend_step: float = 0.01
-    descend_max_steps: int = 16
+    descend_max_steps: int = 24
     level_tol: float = 0.004
     level_max_steps: int = 2
     contact_margin: float = 0.0025
@@ -133,12 +141,15 @@ class RoutineConfig:
     level_swing: float = 0.005
     near_dither: str = "upward"
     upward_margin: float = 0.3
+    near_dither_scale: float = 1.0
     final_level: float = 0.004
     final_level_tol: float = 0.001
     fine_placement: bool = True
     touchdown_depth: float = 0.0
     touchdown_step: float = 0.002
     touchdown_hover: float = 0.0005
+    touchdown_tol: float = 0.0025
+    touchdown_retries: int = 2
     final_level_steps: int = 6
     contact_tension: float = 600.0
     press_depth: float = 0.010
@@ -149,6 +160,7 @@ class RoutineConfig:
     press_max_tension: float = 400.0
     lift_force: float = 30.0
     lift_ramp: int = 6
+    release_steps: int = 4
     rock_deg: float = 3.0
     rock_cycles: int = 1
     c_length: float = 0.1
@@ -176,17 +188,24 @@ class RoutineConfig:
                 f"descend_step and touchdown_step must be > 0 and press_depth >= 0 m, got {self.descend_step}, "
                 f"{self.touchdown_step}, {self.press_depth}"
             )
-        if self.near_dither not in ("upward", "swing") or not self.upward_margin >= 0:
+        if self.near_dither not in ("upward", "swing") or not min(self.upward_margin, self.near_dither_scale) >= 0:
             raise OlfcError(
-                f"near_dither must be 'upward' or 'swing' and upward_margin >= 0, got {self.near_dither!r}, "
-                f"{self.upward_margin}"
+                f"near_dither must be 'upward' or 'swing', upward_margin and near_dither_scale >= 0, got "
+                f"{self.near_dither!r}, {self.upward_margin}, {self.near_dither_scale}"
             )
         if self.press_mode not in ("force", "offset"):
             raise OlfcError(f"press_mode must be 'force' or 'offset', got {self.press_mode!r}")
-        if not self.press_force >= 0 or not self.rock_moment >= 0 or self.press_servo_steps < 1 or self.lift_ramp < 1:
+        if (
+            not self.press_force >= 0
+            or not self.rock_moment >= 0
+            or self.press_servo_steps < 1
+            or self.lift_ramp < 1
+            or self.release_steps < 0
+        ):
             raise OlfcError(
-                f"press_force and rock_moment must be >= 0, press_servo_steps and lift_ramp >= 1, got "
-                f"{self.press_force}, {self.rock_moment}, {self.press_servo_steps}, {self.lift_ramp}"
+                f"press_force and rock_moment must be >= 0, press_servo_steps and lift_ramp >= 1, release_steps "
+                f">= 0, got {self.press_force}, {self.rock_moment}, {self.press_servo_steps}, {self.lift_ramp}, "
+                f"{self.release_steps}"
             )
         if not 0 <= self.touchdown_hover < self.final_level:
             raise OlfcError(
@@ -325,6 +344,7 @@ class RoutineResult:
     abort_reason: str = ""
     holds: int = 0
     recoveries: int = 0
+    touchdown_retries: int = 0
     guard_stops: list[str] = field(default_factory=list)
     outer_correction: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tilt_correction: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -434,7 +454,7 @@ class StampRoutine:
         if upward:  # every joint, each swing shifted up by more than it moves the face down (`stamp_task.placement`)
             d = self.dither
             d.directions, d.bias_direction, d.bias = upward_dither_pattern(J, c.upward_margin)
-            d.scale, d.theta_hint = 1.0, theta_ref
+            d.scale, d.theta_hint = c.near_dither_scale, theta_ref
             return
         J_inv = np.linalg.inv(J)  # [rad/m]: column i moves the face along body axis i, the rest held (first order)
         self.dither.directions = J_inv[:, :2].T * (c.level_swing / self.dither.config.amplitude)
@@ -548,7 +568,7 @@ class StampRoutine:
         and y through the face centre (rocking), then the force alone again. Each pose is reached by
         `press_servo_steps` tension-servo commands at fixed joint angles (θ: the estimate at contact [rad])."""
         c = self.config
-        f_contact = state.tension.copy()
+        f_contact = self._f_contact = state.tension.copy()
         force = np.array([0.0, 0.0, -c.press_force])
         mo = c.rock_moment
         rocks = [(mo, 0.0), (-mo, 0.0), (0.0, mo), (0.0, -mo)]
@@ -564,12 +584,29 @@ class StampRoutine:
             self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
         return state
 
-    def _lift_off(self, state: BodyState, theta: np.ndarray, result: RoutineResult) -> BodyState:
-        """Tensions for an upward face force of `lift_force` [N] (`stamp_task.press`, at θ [rad], the estimate at
-        contact), added to the released tensions in `lift_ramp` equal steps: the face leaves the paper before any
-        sideways move (a plain command up dragged it over the paper)."""
+    def _release_press(self, state: BodyState, theta: np.ndarray, result: RoutineResult) -> BodyState:
+        """The force press ramped down to zero face force in `release_steps` tension-servo steps at fixed joint angles
+        (θ [rad], the estimate at contact): the tensions go back to those at contact without a length jump. (Going back
+        to the lengths at contact in one command, as before, slid the face 2.7 mm over the paper on a traced run: those
+        lengths were sent while the arm was still moving down and sideways.)"""
         c = self.config
-        f_release, stopped = state.tension.copy(), False
+        stopped = False
+        for frac in np.linspace(1.0, 0.0, c.release_steps + 1)[1:]:
+            down = np.array([0.0, 0.0, -frac * c.press_force])
+            plan = press_tensions(self.geo, self.ik, theta, self._f_contact, down, max_tension=c.press_max_tension)
+            stopped, state = self._servo_tensions(state, plan.tension, result)
+            if stopped:
+                break
+        m = Measurement(None, "lift", None)
+        self._record(result, "lift", 0, True, "release the press (tensions)", m, self.targets.x_ref, state, stopped)
+        return state
+
+    def _lift_off(self, state: BodyState, theta: np.ndarray, result: RoutineResult, base=None) -> BodyState:
+        """Tensions for an upward face force of `lift_force` [N] (`stamp_task.press`, at θ [rad], the estimate at
+        contact), added to the `base` tensions [N] (default: the present ones) in `lift_ramp` equal steps: the face
+        leaves the paper before any sideways move (a plain command up dragged it over the paper)."""
+        c = self.config
+        f_release, stopped = (state.tension.copy() if base is None else base), False
         for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:
             up = np.array([0.0, 0.0, frac * c.lift_force])
             plan = press_tensions(self.geo, self.ik, theta, f_release, up, max_tension=c.press_max_tension)
@@ -694,7 +731,7 @@ class StampRoutine:
         surface = self.targets.x_place[2]
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
-        at_level = self._holds = 0
+        at_level = self._holds = retries = 0
         k, steps = -1, 0  # k: record index (holds included); steps: valid frames, at most `descend_max_steps` (holds
         # have their own limit, `max_holds` in a row, so occluded frames do not use up the descent)
         while steps < c.descend_max_steps:
@@ -716,14 +753,22 @@ class StampRoutine:
             x_level = self.targets.x_place + np.array([0.0, 0.0, h])
             rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
             result.descent_true.append(rec.error_true)
-            if contact:
+            e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
+            retry = bool(contact) and c.fine_placement and retries < c.touchdown_retries and m.x_face is not None
+            retry = retry and e_xy > c.touchdown_tol
+            if contact and not retry:
                 result.contact_step, result.contact_reason = k, contact
                 break
-            self._outer(m, x_level, theta_ref, horizontal=True)
-            prev_z = None if m.x_face is None else float(m.x_face[2])
-            e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
             h_prev = h
-            if h > 1e-9:  # levels above the paper: the next one once the horizontal error is small
+            if retry:  # touched the paper off target: back up to the final level, place again, touch down again
+                retries += 1
+                result.touchdown_retries += 1
+                rec.commanded = True
+                rec.reason = f"{contact}, {e_xy * 1e3:.1f} mm off x_place: back up to the final level (retry {retries})"
+                h, at_level = c.final_level, 0
+                self.placer.forget()
+            elif h > 1e-9:  # levels above the paper: the next one once the horizontal error is small
+                self._outer(m, x_level, theta_ref, horizontal=True)
                 at_level += 1
                 last_level = h <= c.final_level + 1e-9
                 tol = c.final_level_tol if last_level else c.level_tol
@@ -736,7 +781,9 @@ class StampRoutine:
                     else:
                         h = c.touchdown_hover if c.touchdown_hover > 0 and not hover else -c.touchdown_depth
             else:  # at or below the paper without contact: `touchdown_step` lower each time, to `descend_step` below
+                self._outer(m, x_level, theta_ref, horizontal=True)
                 h = max(h - c.touchdown_step, -c.descend_step)
+            prev_z = None if m.x_face is None else float(m.x_face[2])
             # at the lowest aim the level stays while the feedback keeps pushing: expect a full step's drop again
             last_drop = h_prev - h if h < h_prev - 1e-9 else (c.touchdown_step if h <= 1e-9 else 0.0)
             theta_ref = self._solve(self.targets.x_place + np.array([0.0, 0.0, h]), theta_ref)
@@ -747,7 +794,9 @@ class StampRoutine:
                 # the hover) teach it; the hover and the plain ones onto the paper aim the whole way (gain 1)
                 x_aim = self.targets.x_place + np.array([0.0, 0.0, h])
                 far = h > c.touchdown_hover + 1e-9
-                u = self.placer.step(m.x_face, x_aim, learn=h > 1e-9, gain=None if far else 1.0)
+                # (the move up after an off-target touch starts on the paper: it does not teach B; gain 1)
+                learn, gain = h > 1e-9 and not retry, None if far and not retry else 1.0
+                u = self.placer.step(m.x_face, x_aim, learn=learn, gain=gain)
                 try:
                     delta = face_move_lengths(self.geo, self.ik, m.theta, u)
                 except OlfcError:  # near a singular posture: the joint-space step below instead
@@ -784,10 +833,14 @@ class StampRoutine:
         # ---- lift: release the press, then feedback steps up through the descent's levels (vision, outer loop kept
         # horizontal, dithered as on the way down once off the paper) to x_ref
         self.recorder.watch_lift(self.arm)
-        out, state = self._execute(state, l_contact - state.length_ref, result)
-        self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
+        servo_release = c.press_mode == "force" and c.release_steps > 0
+        if servo_release:
+            state = self._release_press(state, theta_press, result)
+        else:
+            out, state = self._execute(state, l_contact - state.length_ref, result)
+            self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
         if c.lift_force > 0:
-            state = self._lift_off(state, theta_press, result)
+            state = self._lift_off(state, theta_press, result, base=self._f_contact if servo_release else None)
         state = self._lift(state, theta_ref, result, k=2 if c.lift_force > 0 else 1)
         self.recorder.unwatch()
         return result

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -341,7 +342,7 @@ def test_short_end_to_end(tmp_path):
     }
     assert saved["config"]["press"] == "force" and saved["routine_config"]["press_mode"] == "force"
     lift = [s["reason"] for s in saved["after"]["steps"] if s["phase"] == "lift"]
-    assert lift[:2] == ["release the press", "lift off: 30 N up"] and lift[-1] == "up to 50 mm", lift
+    assert lift[:2] == ["release the press (tensions)", "lift off: 30 N up"] and lift[-1] == "up to 50 mm", lift
     assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
     assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
     assert set(saved["after"]["imprint"]["stray_marks"]) == {
@@ -360,7 +361,14 @@ def test_short_end_to_end(tmp_path):
     assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
     assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
-    bad_configs = ({"press_mode": "push"}, {"press_force": -1.0}, {"lift_ramp": 0}, {"touchdown_step": 0.0})
+    bad_configs = (
+        {"press_mode": "push"},
+        {"press_force": -1.0},
+        {"lift_ramp": 0},
+        {"release_steps": -1},
+        {"touchdown_step": 0.0},
+        {"near_dither_scale": -0.5},
+    )
     for bad in (*bad_configs, {"near_dither": "x"}, {"upward_margin": -0.01}, {"touchdown_hover": 0.004}):
         with pytest.raises(OlfcError):
             RoutineConfig(**bad)
@@ -455,7 +463,8 @@ def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
     monkeypatch.setattr(routine_module, "SecantPlacer", _SpyPlacer)
     body, _, source = _dithered_scene(scene_arm, DitheredBody)
     _, geo, scene_cfg = scene_arm
-    cfg = RoutineConfig(approach_steps=2, descend_max_steps=16, rock_cycles=0)
+    # (no re-placement after an off-target touch: `test_an_off_target_touch_is_placed_again`)
+    cfg = RoutineConfig(approach_steps=2, descend_max_steps=16, rock_cycles=0, touchdown_retries=0)
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted and result.contact_step is not None, result.contact_reason
@@ -587,3 +596,77 @@ def test_the_force_press_pushes_without_sliding(scene_arm, mode):
         assert all(s.total_force > 0 for s in press)
     else:
         assert slide > 0.002, slide
+
+
+@pytest.mark.parametrize("release_steps", [4, 0])
+def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm, release_steps):
+    """After the force press, the release (the press force ramped to zero by the tension servo) and the lift-off
+    (an upward face force) take the face off the paper; while it still touches, the face stays where it printed
+    (≤ 1 mm). With `release_steps=0` the press is released by going back to the lengths at contact (the earlier
+    release): the lift-off must still take the face off the paper."""
+    arm, geo, scene_cfg = scene_arm
+    cfg = RoutineConfig(release_steps=release_steps)
+    routine, state, result = _onto_the_paper(arm, geo, scene_cfg, cfg)
+    theta = arm.true_theta()
+    l_contact = state.length_ref.copy()
+    state = routine._force_press(state, theta, result)
+    p0 = routine.true_face()
+    path = []  # true face [m] while the face touches the paper
+    routine.arm.tick_observers.append(
+        lambda: path.append(routine.true_face()) if routine.recorder.contact_force() > 0 else None
+    )
+    try:
+        if release_steps:
+            state = routine._release_press(state, theta, result)
+            assert routine.recorder.contact_force() > 0  # zero press force: still resting on the paper
+            state = routine._lift_off(state, theta, result, base=routine._f_contact)
+        else:
+            _, state = routine._execute(state, l_contact - state.length_ref, result)
+            state = routine._lift_off(state, theta, result)
+    finally:
+        routine.arm.tick_observers.pop()
+    assert routine.recorder.contact_force() == 0  # off the paper
+    assert routine.true_face()[2] > routine.targets.x_place[2]
+    slide = max(float(np.linalg.norm((p - p0)[:2])) for p in path)
+    if release_steps:
+        assert slide <= 0.001, slide
+        assert next(s.reason for s in result.steps if s.phase == "lift") == "release the press (tensions)"
+
+
+@pytest.mark.parametrize("retries", [2, 0])
+def test_an_off_target_touch_is_placed_again(scene_arm, retries):
+    """A touchdown whose measured face is more than `touchdown_tol` from x_place is not pressed: the face goes back up
+    toward the final level and is placed again (at most `touchdown_retries` times), then the routine presses. Here
+    the source reads the face 6 mm off in x at the first frame that reads it on the paper (within `contact_margin`);
+    with retries off the routine presses there."""
+    from olfc.control.dither import DitheredBody
+
+    body, _, inner = _dithered_scene(scene_arm, DitheredBody)
+    _, geo, scene_cfg = scene_arm
+    cfg = RoutineConfig(approach_steps=2, rock_cycles=0, touchdown_retries=retries)
+    routine = _routine(body, geo, scene_cfg, inner, _StepController(geo), cfg)
+    bad = []
+
+    class _OffOnThePaper:
+        def measure(self, state):
+            m = inner.measure(state)
+            on_paper = m.x_face is not None and m.x_face[2] - routine.targets.x_place[2] <= cfg.contact_margin
+            if not bad and on_paper:
+                bad.append(len(inner.log))
+                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, 0.0]))
+            return m
+
+    routine.source = _OffOnThePaper()
+    result = routine.run()
+    assert not result.aborted and bad, result.contact_reason
+    descend = [r for r in result.steps if r.phase == "descend"]
+    again = [i for i, r in enumerate(descend) if "back up to the final level" in r.reason]
+    assert result.touchdown_retries == len(again) <= retries
+    if retries:
+        assert again, [r.reason for r in descend]
+        for i in again:  # the face left the paper toward the final level, and the descent went on
+            assert descend[i].commanded and i + 1 < len(descend)
+            assert descend[i + 1].height_true > descend[i].height_true + 0.001
+    else:
+        assert "back up" not in " ".join(r.reason for r in descend)
+    assert any(r.phase == "press" for r in result.steps)
