@@ -21,7 +21,9 @@ the joint-space feedback: task-space steps on the vision-measured face position 
 each move, up to `final_level_steps` of them, until the face is within `final_level_tol` of x_place; then one more
 dithered step to `touchdown_hover` above the paper. If that does not touch, the commands onto the paper are plain (a
 dither in contact would smear the imprint): the first aims at the paper, each further one `touchdown_step` lower, so
-the face meets the paper slowly; the dither is off in the press and when relaxing after an abort.
+the face meets the paper slowly; the dither is off in the press and when relaxing after an abort. A contact with
+the measured face farther than `touchdown_tol` from x_place is not pressed: one placement step takes the face
+straight up to `contact_level` and the final level's placement runs again (at most `touchdown_retries` times).
 
 Contact is detected from body sensing only: the vision-measured face height within `contact_margin` of
 the paper, a stall near the paper (a descent step that moved the face less than `stall_fraction` of it,
@@ -107,7 +109,7 @@ class RoutineConfig:
     touchdown_depth: the first plain command after that aims this far below the paper, each further one
     `touchdown_step` lower (to at most `descend_step` below the paper) until contact; touchdown_tol /
     touchdown_retries: with the fine placement, a contact with the vision-measured face farther than `touchdown_tol`
-    [m] (horizontal) from x_place is not pressed: the face goes back up to the final level and is placed again, at
+    [m] (horizontal) from x_place is not pressed: the face goes straight up to `contact_level` and is placed again, at
     most `touchdown_retries` times;
     press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
     press_servo_steps, press_max_tension [N]: the force press; release_steps: tension-servo steps that ramp the force
@@ -141,7 +143,7 @@ class RoutineConfig:
     level_swing: float = 0.005
     near_dither: str = "upward"
     upward_margin: float = 0.3
-    near_dither_scale: float = 1.0
+    near_dither_scale: float = 0.5
     final_level: float = 0.004
     final_level_tol: float = 0.001
     fine_placement: bool = True
@@ -760,11 +762,11 @@ class StampRoutine:
                 result.contact_step, result.contact_reason = k, contact
                 break
             h_prev = h
-            if retry:  # touched the paper off target: back up to the final level, place again, touch down again
+            if retry:  # touched the paper off target: straight up, then the final level, hover and touchdown again
                 retries += 1
                 result.touchdown_retries += 1
                 rec.commanded = True
-                rec.reason = f"{contact}, {e_xy * 1e3:.1f} mm off x_place: back up to the final level (retry {retries})"
+                rec.reason = f"{contact}, {e_xy * 1e3:.1f} mm off x_place: up and placed again (retry {retries})"
                 h, at_level = c.final_level, 0
                 self.placer.forget()
             elif h > 1e-9:  # levels above the paper: the next one once the horizontal error is small
@@ -793,6 +795,8 @@ class StampRoutine:
                 # task-space steps with the secant gain (`stamp_task.placement`): dithered ones (the final level,
                 # the hover) teach it; the hover and the plain ones onto the paper aim the whole way (gain 1)
                 x_aim = self.targets.x_place + np.array([0.0, 0.0, h])
+                if retry:  # straight up to `contact_level` (a sideways move on the paper drags the face)
+                    x_aim = np.array([m.x_face[0], m.x_face[1], surface + c.contact_level])
                 far = h > c.touchdown_hover + 1e-9
                 # (the move up after an off-target touch starts on the paper: it does not teach B; gain 1)
                 learn, gain = h > 1e-9 and not retry, None if far and not retry else 1.0

@@ -424,7 +424,7 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
     # 5 waypoints + the approach commands, then at least the 40, 30 and 20 mm levels of the descent
     assert len(every) >= len(WAYPOINTS_DEG) + approach_cmds + 3, (len(every), approach_cmds)
     assert near, "no near-paper dither"
-    for _, _, d, theta, bias in near:
+    for _, scale, d, theta, bias in near:
         J = ik.pose_jacobian(theta)
         if near_dither == "swing":
             assert bias is None
@@ -434,6 +434,7 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
             np.testing.assert_allclose(np.abs(moved[:2]), swing * np.eye(2), atol=1e-9)
         else:
             w, b = bias
+            assert scale == cfg.near_dither_scale  # the near-paper amplitude (half the approach's by default)
             np.testing.assert_allclose(d, np.eye(5))
             np.testing.assert_allclose(J @ b, [0.0, 0.0, 1.0, 0.0, 0.0], atol=1e-9)  # the shift lifts the face only
             lowest = w * (J[2] @ b) - np.abs(J[2])  # per unit amplitude, the lower half-cycle of each joint [m/rad]
@@ -636,9 +637,9 @@ def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm, release_ste
 @pytest.mark.parametrize("retries", [2, 0])
 def test_an_off_target_touch_is_placed_again(scene_arm, retries):
     """A touchdown whose measured face is more than `touchdown_tol` from x_place is not pressed: the face goes back up
-    toward the final level and is placed again (at most `touchdown_retries` times), then the routine presses. Here
-    the source reads the face 6 mm off in x at the first frame that reads it on the paper (within `contact_margin`);
-    with retries off the routine presses there."""
+    (straight up to `contact_level`) and is placed again (at most `touchdown_retries` times), then the routine presses.
+    Here the source reads the face 6 mm off in x at the first frame that reads it on the paper (within
+    `contact_margin`); with retries off the routine presses there."""
     from olfc.control.dither import DitheredBody
 
     body, _, inner = _dithered_scene(scene_arm, DitheredBody)
@@ -660,7 +661,7 @@ def test_an_off_target_touch_is_placed_again(scene_arm, retries):
     result = routine.run()
     assert not result.aborted and bad, result.contact_reason
     descend = [r for r in result.steps if r.phase == "descend"]
-    again = [i for i, r in enumerate(descend) if "back up to the final level" in r.reason]
+    again = [i for i, r in enumerate(descend) if "placed again" in r.reason]
     assert result.touchdown_retries == len(again) <= retries
     if retries:
         assert again, [r.reason for r in descend]
@@ -668,5 +669,5 @@ def test_an_off_target_touch_is_placed_again(scene_arm, retries):
             assert descend[i].commanded and i + 1 < len(descend)
             assert descend[i + 1].height_true > descend[i].height_true + 0.001
     else:
-        assert "back up" not in " ".join(r.reason for r in descend)
+        assert "placed again" not in " ".join(r.reason for r in descend)
     assert any(r.phase == "press" for r in result.steps)
