@@ -110,7 +110,8 @@ class RoutineConfig:
     `touchdown_step` lower (to at most `descend_step` below the paper) until contact; touchdown_tol /
     touchdown_retries: with the fine placement, a contact with the vision-measured face farther than `touchdown_tol`
     [m] (horizontal) from x_place is not pressed: the face goes straight up to `contact_level` and is placed again, at
-    most `touchdown_retries` times;
+    most `touchdown_retries` times; retry_stuck: False = no further retry when the face is still on the paper
+    after a re-placement's move up;
     press_mode: "force" (default) or "offset" (see the module doc); press_force [N], rock_moment [N·m],
     press_servo_steps, press_max_tension [N]: the force press; release_steps: tension-servo steps that ramp the force
     press down to zero face force (0 = back to the lengths at contact in one command, as the offset press always
@@ -152,6 +153,7 @@ class RoutineConfig:
     touchdown_hover: float = 0.0005
     touchdown_tol: float = 0.0025
     touchdown_retries: int = 2
+    retry_stuck: bool = False
     final_level_steps: int = 6
     contact_tension: float = 600.0
     press_depth: float = 0.010
@@ -734,6 +736,7 @@ class StampRoutine:
         h = self.targets.x_ref[2] - surface
         prev_z, last_drop = None, 0.0
         at_level = self._holds = retries = 0
+        after_retry = False  # the last command was a re-placement's move up
         k, steps = -1, 0  # k: record index (holds included); steps: valid frames, at most `descend_max_steps` (holds
         # have their own limit, `max_holds` in a row, so occluded frames do not use up the descent)
         while steps < c.descend_max_steps:
@@ -756,8 +759,10 @@ class StampRoutine:
             rec = self._record(result, "descend", k, not contact, contact, m, x_level, state)
             result.descent_true.append(rec.error_true)
             e_xy = np.inf if m.x_face is None else float(np.linalg.norm((x_level - m.x_face)[:2]))
+            if after_retry and contact and not c.retry_stuck:  # the move up did not leave the paper: press here
+                retries = c.touchdown_retries
             retry = bool(contact) and c.fine_placement and retries < c.touchdown_retries and m.x_face is not None
-            retry = retry and e_xy > c.touchdown_tol
+            retry = after_retry = retry and e_xy > c.touchdown_tol
             if contact and not retry:
                 result.contact_step, result.contact_reason = k, contact
                 break

@@ -405,12 +405,15 @@ def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_
     # joint-space feedback at the final level, no hover step and a 1 mm contact margin: the fine placement, the
     # (dithered) hover or a low height reading at the final level may declare contact first, and then no plain command
     # follows (`test_the_fine_placement_takes_the_final_level`)
+    # The full near-paper amplitude (`near_dither_scale` 1): in this scripted scene (joint sensors, a geometric step
+    # controller) half of it put the face on the paper at the 10 mm level, where the descent then ends.
     cfg = RoutineConfig(
         approach_steps=2,
         descend_max_steps=16,
         contact_margin=0.001,
         rock_cycles=0,
         near_dither=near_dither,
+        near_dither_scale=1.0,
         fine_placement=False,
         touchdown_hover=0.0,
     )
@@ -464,8 +467,11 @@ def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
     monkeypatch.setattr(routine_module, "SecantPlacer", _SpyPlacer)
     body, _, source = _dithered_scene(scene_arm, DitheredBody)
     _, geo, scene_cfg = scene_arm
-    # (no re-placement after an off-target touch: `test_an_off_target_touch_is_placed_again`)
-    cfg = RoutineConfig(approach_steps=2, descend_max_steps=16, rock_cycles=0, touchdown_retries=0)
+    # (no re-placement after an off-target touch: `test_an_off_target_touch_is_placed_again`; the full near-paper
+    # amplitude, as in the dither test above)
+    cfg = RoutineConfig(
+        approach_steps=2, descend_max_steps=16, rock_cycles=0, touchdown_retries=0, near_dither_scale=1.0
+    )
     routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
     result = routine.run()
     assert not result.aborted and result.contact_step is not None, result.contact_reason
@@ -644,7 +650,9 @@ def test_an_off_target_touch_is_placed_again(scene_arm, retries):
 
     body, _, inner = _dithered_scene(scene_arm, DitheredBody)
     _, geo, scene_cfg = scene_arm
-    cfg = RoutineConfig(approach_steps=2, rock_cycles=0, touchdown_retries=retries)
+    # the full near-paper amplitude, as in the dither test above: with half of it this scene reaches the paper 37 mm
+    # off and stuck, and the move up does not leave it
+    cfg = RoutineConfig(approach_steps=2, rock_cycles=0, touchdown_retries=retries, near_dither_scale=1.0)
     routine = _routine(body, geo, scene_cfg, inner, _StepController(geo), cfg)
     bad = []
 
