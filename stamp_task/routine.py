@@ -572,7 +572,7 @@ class StampRoutine:
         and y through the face centre (rocking), then the force alone again. Each pose is reached by
         `press_servo_steps` tension-servo commands at fixed joint angles (θ: the estimate at contact [rad])."""
         c = self.config
-        f_contact = self._f_contact = state.tension.copy()
+        f_contact = state.tension.copy()
         force = np.array([0.0, 0.0, -c.press_force])
         mo = c.rock_moment
         rocks = [(mo, 0.0), (-mo, 0.0), (0.0, mo), (0.0, -mo)]
@@ -588,35 +588,39 @@ class StampRoutine:
             self._record(result, "press", k, True, reason, m_p, self.targets.x_place, state, stopped)
         return state
 
-    def _release_press(self, state: BodyState, theta: np.ndarray, result: RoutineResult) -> BodyState:
-        """The force press ramped down to zero face force in `release_steps` tension-servo steps at fixed joint angles
-        (θ [rad], the estimate at contact): the tensions go back to those at contact without a length jump. (Going back
-        to the lengths at contact in one command, as before, slid the face 2.7 mm over the paper on a traced run: those
-        lengths were sent while the arm was still moving down and sideways.)"""
+    def _ramp_face_force(self, state, theta, base, forces, result: RoutineResult) -> tuple[bool, BodyState]:
+        """Tension-servo steps (`_servo_tensions`, at fixed θ [rad]) to the tensions that add a vertical face force
+        of each of `forces` [N] in turn (+ up, − down; `stamp_task.press`) to the `base` tensions [N] (10,); stops at
+        a guard stop; returns (stopped, state)."""
         c = self.config
-        stopped = False
-        for frac in np.linspace(1.0, 0.0, c.release_steps + 1)[1:]:
-            down = np.array([0.0, 0.0, -frac * c.press_force])
-            plan = press_tensions(self.geo, self.ik, theta, self._f_contact, down, max_tension=c.press_max_tension)
+        for fz in forces:
+            up = np.array([0.0, 0.0, fz])
+            plan = press_tensions(self.geo, self.ik, theta, base, up, max_tension=c.press_max_tension)
             stopped, state = self._servo_tensions(state, plan.tension, result)
             if stopped:
-                break
+                return True, state
+        return False, state
+
+    def _release_press(self, state: BodyState, theta: np.ndarray, f_contact: np.ndarray, result) -> BodyState:
+        """The force press ramped down to zero face force in `release_steps` steps over the tensions at contact
+        `f_contact` [N] (θ [rad]: the estimate at contact): the tensions go back to those at contact without a length
+        jump. (Going back to the lengths at contact in one command, as before, slid the face 2.7 mm over the paper on
+        a traced run: those lengths were sent while the arm was still moving down and sideways.)"""
+        c = self.config
+        forces = -c.press_force * np.linspace(1.0, 0.0, c.release_steps + 1)[1:]
+        stopped, state = self._ramp_face_force(state, theta, f_contact, forces, result)
         m = Measurement(None, "lift", None)
         self._record(result, "lift", 0, True, "release the press (tensions)", m, self.targets.x_ref, state, stopped)
         return state
 
     def _lift_off(self, state: BodyState, theta: np.ndarray, result: RoutineResult, base=None) -> BodyState:
-        """Tensions for an upward face force of `lift_force` [N] (`stamp_task.press`, at θ [rad], the estimate at
-        contact), added to the `base` tensions [N] (default: the present ones) in `lift_ramp` equal steps: the face
-        leaves the paper before any sideways move (a plain command up dragged it over the paper)."""
+        """Tensions for an upward face force of `lift_force` [N] (at θ [rad], the estimate at contact), added to the
+        `base` tensions [N] (default: the present ones) in `lift_ramp` equal steps: the face leaves the paper before
+        any sideways move (a plain command up dragged it over the paper)."""
         c = self.config
-        f_release, stopped = (state.tension.copy() if base is None else base), False
-        for frac in np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]:
-            up = np.array([0.0, 0.0, frac * c.lift_force])
-            plan = press_tensions(self.geo, self.ik, theta, f_release, up, max_tension=c.press_max_tension)
-            stopped, state = self._servo_tensions(state, plan.tension, result)
-            if stopped:
-                break
+        base = state.tension.copy() if base is None else base
+        forces = c.lift_force * np.linspace(0.0, 1.0, c.lift_ramp + 1)[1:]
+        stopped, state = self._ramp_face_force(state, theta, base, forces, result)
         m = Measurement(None, "lift", None)
         reason = f"lift off: {c.lift_force:.0f} N up"
         self._record(result, "lift", 1, True, reason, m, self.targets.x_ref, state, stopped)
@@ -835,6 +839,7 @@ class StampRoutine:
         theta_surface = self._solve(self.targets.x_place + np.array([0.0, 0.0, z_contact]), theta_ref)
         l_surface = self.geo.motor_lengths(theta_surface)
         theta_press = m.theta if m.theta is not None else theta_surface  # θ [rad] at contact (estimate)
+        f_contact = state.tension.copy()  # [N] the tensions at contact, before the press
         if c.press_mode == "force":
             state = self._force_press(state, theta_press, result)
         else:
@@ -844,12 +849,12 @@ class StampRoutine:
         self.recorder.watch_lift(self.arm)
         servo_release = c.press_mode == "force" and c.release_steps > 0
         if servo_release:
-            state = self._release_press(state, theta_press, result)
+            state = self._release_press(state, theta_press, f_contact, result)
         else:
             out, state = self._execute(state, l_contact - state.length_ref, result)
             self._record(result, "lift", 0, True, "release the press", Measurement(None, "lift", None), x_ref, state)
         if c.lift_force > 0:
-            state = self._lift_off(state, theta_press, result, base=self._f_contact if servo_release else None)
+            state = self._lift_off(state, theta_press, result, base=f_contact if servo_release else None)
         state = self._lift(state, theta_ref, result, k=2 if c.lift_force > 0 else 1)
         self.recorder.unwatch()
         return result

@@ -615,7 +615,7 @@ def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm, release_ste
     cfg = RoutineConfig(release_steps=release_steps)
     routine, state, result = _onto_the_paper(arm, geo, scene_cfg, cfg)
     theta = arm.true_theta()
-    l_contact = state.length_ref.copy()
+    l_contact, f_contact = state.length_ref.copy(), state.tension.copy()
     state = routine._force_press(state, theta, result)
     p0 = routine.true_face()
     path = []  # true face [m] while the face touches the paper
@@ -624,9 +624,9 @@ def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm, release_ste
     )
     try:
         if release_steps:
-            state = routine._release_press(state, theta, result)
+            state = routine._release_press(state, theta, f_contact, result)
             assert routine.recorder.contact_force() > 0  # zero press force: still resting on the paper
-            state = routine._lift_off(state, theta, result, base=routine._f_contact)
+            state = routine._lift_off(state, theta, result, base=f_contact)
         else:
             _, state = routine._execute(state, l_contact - state.length_ref, result)
             state = routine._lift_off(state, theta, result)
