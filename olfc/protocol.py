@@ -213,12 +213,15 @@ def run_episode(
         if stop is not None:
             records.append(records[-1])
             continue
+        state_before = state
         theta_before, tension_before = _theta(state), state.tension
         outcome = guard.execute(body, state, controller.delta_length(state, theta_ref), config.command_duration_s)
         state = outcome.state
         peak = max(peak, float(state.tension.max()))
         if outcome.stopped:
             stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
+        elif learner is not None and hasattr(learner, "observe_states"):
+            learner.observe_states(state_before, state, outcome.executed_delta)
         elif learner is not None:
             learner.observe(theta_before, _theta(state), outcome.executed_delta, tension_before)
         records.append(state)

@@ -14,7 +14,18 @@ from collections.abc import Callable
 from pathlib import Path
 
 from olfc.errors import OlfcError
-from olfc.experiments import bench, bfc, hysteresis, jmm, losses, quantitative, report_all, situations, structures
+from olfc.experiments import (
+    bench,
+    benchmark,
+    bfc,
+    hysteresis,
+    jmm,
+    losses,
+    quantitative,
+    report_all,
+    situations,
+    structures,
+)
 from olfc.experiments.report import to_jsonable
 
 __all__ = ["EXPERIMENTS", "main"]
@@ -48,6 +59,11 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
         quantitative.run,
         "finding 7: 5 random targets before/after 20 random-to-random learning episodes",
     ),
+    "benchmark": (
+        benchmark.BenchmarkConfig,
+        benchmark.run,
+        "every controller against BFC over bodies and targets (plain commands), with the oracle",
+    ),
     "bench": (bench.BenchConfig, bench.run, "median Type B solve, online update, Type A and BFC step times [ms]"),
     "all": (report_all.AllConfig, report_all.run, "every experiment into one folder with report.md"),
 }
@@ -77,8 +93,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def join_negative_values(argv: list[str]) -> list[str]:
+    """`--opt -10,...` → `--opt=-10,...`: argparse would read a negative value as a flag."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and token[:2].replace(".", "").startswith("-"):
+            if len(token) > 1 and (token[1].isdigit() or token[1] == "."):
+                out[-1] = f"{out[-1]}={token}"
+                continue
+        out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     import torch
 
     torch.set_num_threads(1)  # small networks: one thread is faster than two on 2 cores

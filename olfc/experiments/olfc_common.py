@@ -17,6 +17,7 @@ import numpy as np
 
 from olfc.body import JOINT_LIMITS_DEG
 from olfc.control import GeometricFeedback, TypeAController, TypeBController
+from olfc.control.band_edge import BandEdgeController
 from olfc.control.base import FeedbackController
 from olfc.errors import ConfigError
 from olfc.geometric import GeometricModel
@@ -25,8 +26,10 @@ from olfc.learning.pretraining import PretrainConfig, geometric_transitions, pre
 from olfc.networks.transition import TransitionNetwork, TypeANetwork, TypeBNetwork
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, validate_target
 from olfc.sim import SimulatedArm
+from olfc.statics import LearnedStatics
 
 __all__ = [
+    "DEFAULT_LEARNED",
     "PAPER_VARIANTS",
     "VARIANTS",
     "VARIANT_DESCRIPTIONS",
@@ -40,7 +43,10 @@ __all__ = [
 ]
 
 PAPER_VARIANTS = ("A", "B")
+#: The learned controller this package recommends (shown as the "best learned" row).
+DEFAULT_LEARNED = "band_edge"
 VARIANTS = (
+    "band_edge",
     "A",
     "B",
     "B_tension",
@@ -54,6 +60,8 @@ VARIANTS = (
     "B_anchor",
 )
 VARIANT_DESCRIPTIONS = {
+    "band_edge": "band-edge feedback: quasi-static design model (muscle Jacobian, wire law, gravity) with learned "
+    "friction-band edges and length corrections; aims each joint at its band edge at θ_ref",
     "A": "paper Type A: Δl = h_A(θ_cur, θ_ref)",
     "B": "paper Type B: θ_ref = h_B(θ_cur, Δl), input optimisation with L0",
     "B_tension": "Type B with the tensions f_cur as extra input (friction state shows in f)",
@@ -74,8 +82,8 @@ class LearnedController:
 
     variant: str
     controller: FeedbackController
-    network: TransitionNetwork
-    learner: OnlineLearner
+    network: TransitionNetwork | None
+    learner: OnlineLearner | LearnedStatics
 
     def learn(self, body, theta_ref, starts, feedforward, proto: ProtocolConfig, progress=False, desc="learning"):
         """Graph_raw with online learning on (one episode per start), then freeze the learner; returns the graph."""
@@ -102,6 +110,11 @@ def make_learned(
     """A fresh (pretrained, not yet online-trained) controller of `variant` with its learner."""
     if variant not in VARIANTS:
         raise ConfigError(f"unknown variant {variant!r}; choose from {VARIANTS}")
+    if variant == "band_edge":
+        statics = LearnedStatics(geo)
+        controller = BandEdgeController(statics)
+        controller.name = variant
+        return LearnedController(variant, controller, None, statics)
     base = {"B_fallback": "B", "B_replay": "B", "B_first": "B", "B_local": "B", "B_trust": "B", "B_anchor": "B"}.get(
         variant, variant
     )

@@ -29,7 +29,7 @@ class QuantitativeConfig(ExperimentBase):
     variant: str = field(default="B", metadata={"help": "learned controller variant"})
     n_targets: int = field(default=5, metadata={"help": "random targets (paper: 5)"})
     n_moves: int = field(default=20, metadata={"help": "random-to-random learning episodes (paper: 20)"})
-    n_eval: int = field(default=3, metadata={"help": "evaluation starts per target"})
+    n_eval: int = field(default=5, metadata={"help": "evaluation starts per target (paper N_rand: 5)"})
 
 
 def _evaluate(arm, controller, targets, starts, ff, proto, progress, desc) -> dict:

@@ -301,6 +301,31 @@ class SimulatedArm:
         return self.state()
 
     # ----------------------------------------------------------------------- ground truth
+    def snapshot(self) -> dict:
+        """The whole simulator state (physics, motors, sensor-noise generator): for `restore`.
+
+        Simulation only (a real body cannot be rewound); the oracle of the benchmark uses it to try
+        commands on the true body and undo them.
+        """
+        data = mujoco.MjData(self.model)
+        mujoco.mj_copyData(data, self.model, self.data)
+        return {
+            "data": data,
+            "motor": self._motor.copy(),
+            "length_ref": self._length_ref.copy(),
+            "rng": self._rng.bit_generator.state,
+            "clock": (self.sim_seconds, self.wall_seconds),
+        }
+
+    def restore(self, snapshot: dict) -> None:
+        """Go back to a `snapshot` (the clocks of `sim_seconds` / `wall_seconds` included)."""
+        mujoco.mj_copyData(self.data, self.model, snapshot["data"])
+        self._motor = snapshot["motor"].copy()
+        self._length_ref = snapshot["length_ref"].copy()
+        self._write_motor(self._motor)
+        self._rng.bit_generator.state = snapshot["rng"]
+        self.sim_seconds, self.wall_seconds = snapshot["clock"]
+
     def true_theta(self) -> np.ndarray:
         """Joint angles of the simulation [rad], (5,), without sensor effects (ground truth)."""
         return self.data.qpos[self._joint_qpos].copy()
