@@ -149,13 +149,22 @@ class LearnedStatics(BodyStatics):
         self.observe_move(before, after)
 
     def edge_torque_Nm(self) -> np.ndarray:
-        """Band edges [N·m], (5, 2): column 0 the edge after moving −, column 1 after moving +."""
+        """Band edges [N·m], (5, 2): column 0 the edge after moving −, column 1 after moving +.
+
+        The median of the last 25 samples of a side; a side never seen mirrors the other (a band
+        centred on the model's zero), and a joint never seen moving keeps the prior.
+        """
         out = self._edge_prior.copy()
+        seen = np.zeros((5, 2), bool)
         for j in range(5):
             for side in (0, 1):
                 s = self._edge_samples[j][side]
                 if s:
                     out[j, side] = float(np.median(s[-25:]))
+                    seen[j, side] = True
+        one = seen.sum(axis=1) == 1
+        out[one & ~seen[:, 0], 0] = -out[one & ~seen[:, 0], 1]
+        out[one & ~seen[:, 1], 1] = -out[one & ~seen[:, 1], 0]
         return out
 
     # ------------------------------------------------------------------ path lengths
@@ -196,3 +205,53 @@ class LearnedStatics(BodyStatics):
     def predicted_path(self, theta: np.ndarray) -> np.ndarray:
         """Path lengths [m], (10,), the model predicts at θ (design + learned correction)."""
         return self.geo.motor_lengths(theta) + self.correction(theta)[0]
+
+
+def predict_rest(
+    statics: LearnedStatics,
+    state: BodyState,
+    length_new: np.ndarray,
+    edges_Nm: np.ndarray,
+    iterations: int = 30,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the model says a command lands: θ' [rad] (5,) and f' [N] (10,) at rest after `length_new` [m].
+
+    Quasi-static and linearised at the present rest: paths p(θ) = p_now + G (θ − θ_now), tensions from
+    the wire law, gravity torque linearised; a joint moves only while its driving torque is outside its
+    band `edges_Nm` (5, 2) and stops where it meets the edge on the side it moves (an active-set Newton
+    iteration on the moving joints). Inside the band the model predicts no motion at all.
+    """
+    theta0 = np.asarray(state.theta, float)
+    G = statics.corrected_jacobian(theta0)  # (10, 5)
+    measured = statics.measured_path(state)
+    modelled = statics.predicted_path(theta0)
+    p0 = np.where(np.isfinite(measured), measured, np.minimum(modelled, state.length))
+    g0 = statics.gravity_Nm(theta0)
+    h = 1e-4
+    Kg = np.stack([(statics.gravity_Nm(theta0 + h * e) - g0) / h for e in np.eye(5)], axis=1)  # ∂g/∂θ (5, 5)
+    length_new = np.asarray(length_new, float)
+    delta = np.zeros(5)
+    side = np.zeros(5)  # direction each joint moves in (0: stuck)
+    wire = statics.wire
+    for _ in range(iterations):
+        e = p0 + G @ delta - length_new
+        f = wire.tension(e)
+        d = -G.T @ f - g0 - Kg @ delta
+        start = (side == 0) & ((d > edges_Nm[:, 1] + 1e-6) | (d < edges_Nm[:, 0] - 1e-6))
+        side[start] = np.sign(d[start])
+        moving = side != 0
+        if not moving.any():
+            break
+        target = np.where(side > 0, edges_Nm[:, 1], edges_Nm[:, 0])
+        residual = (target - d)[moving]
+        if np.max(np.abs(residual)) < 1e-4 and not start.any():
+            break
+        k = np.where(e > 0, wire.k1 + 2.0 * wire.k2 * np.maximum(e, 0.0), 0.0)
+        J = -(G.T * k) @ G - Kg  # ∂d/∂θ (5, 5)
+        Jm = J[np.ix_(moving, moving)] - 1e-3 * np.eye(int(moving.sum()))
+        step = np.linalg.solve(Jm, residual)
+        delta[moving] += np.clip(step, -0.2, 0.2)
+        back = moving & (np.sign(delta) != side) & (delta != 0)  # a joint never crosses back over its start
+        delta[back], side[back] = 0.0, 0.0
+    e = p0 + G @ delta - length_new
+    return theta0 + delta, wire.tension(e)

@@ -299,10 +299,9 @@ class TaskConfig:
         if not 0.0 <= self.dither_deg <= 30.0:
             raise OlfcError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
-        if self.variant not in VARIANTS or self.variant in ("A", "band_edge"):
-            raise OlfcError(
-                f"--variant must be a Type B variant from {[v for v in VARIANTS if v not in ('A', 'band_edge')]}, got {self.variant!r}"
-            )
+        type_b = [v for v in VARIANTS if v not in ("A", "band_edge")]
+        if self.variant not in type_b:
+            raise OlfcError(f"--variant must be a Type B variant from {type_b}, got {self.variant!r}")
         if not 0.0 <= self.occlude_fraction <= 1.0:
             raise OlfcError(f"--occlude-fraction must be within [0, 1], got {self.occlude_fraction}")
         if not abs(self.marker_offset_mm) <= 100.0:

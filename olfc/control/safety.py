@@ -27,7 +27,8 @@ class GuardedOutcome:
 
     Attributes:
         state: body state after the command (after relaxing if it was stopped).
-        executed_delta: the Δl actually sent [m], (10,) (after clipping); zero if stopped.
+        executed_delta: the Δl the body executed [m], (10,): its new l_ref minus the old (after clipping;
+            a body with actuator noise reports the noisy one); zero if stopped.
         clipped: True if ‖Δl‖ was clipped to C_length or l_ref to the motor travel.
         stopped: True if the tension limit stopped the command.
         stop_reason: human-readable reason ("" if not stopped).
@@ -142,7 +143,8 @@ class SafetyGuard:
         except TensionLimitError as exc:
             after = exc.state
             return GuardedOutcome(after, np.zeros(10), clipped, True, str(exc), exc.muscle, _slack_names(body, after))
-        return GuardedOutcome(new, target - state.length_ref, clipped, False, "", None, _slack_names(body, new))
+        executed = np.asarray(new.length_ref, float) - state.length_ref  # what the body reports it executed
+        return GuardedOutcome(new, executed, clipped, False, "", None, _slack_names(body, new))
 
     def relieve(
         self,

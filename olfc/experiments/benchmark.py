@@ -16,6 +16,7 @@ Summary per controller (`summary_table`): `never_worse_setups` (setups where mea
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +41,7 @@ from olfc.sim.oracle import OracleController
 __all__ = ["BenchmarkConfig", "default_targets_deg", "run", "summary_table"]
 
 #: Seed of the two default targets drawn from the start box (fixed, so the default grid never moves).
-TARGET_SEED = 2024
+TARGET_SEED = 0
 #: Tolerances of the summary [deg] and [×].
 NEVER_WORSE_MARGIN_DEG = 0.1
 TENSION_MARGIN = 1.05
@@ -237,7 +238,10 @@ def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
         "config": dataclasses.asdict(config),
     }
     _plot(out_dir, metrics)
-    write_metrics(out_dir, metrics)
+    path = write_metrics(out_dir, metrics)
+    from olfc.experiments.benchmark_report import render_page
+
+    (out_dir / "benchmark.md").write_text(render_page(json.loads(path.read_text()), str(path)))
     return metrics
 
 

@@ -34,15 +34,34 @@ class BFCConfig:
     self_body_samples: int = field(default=300, metadata={"help": "random commands for the self-body data"})
     self_body_noise_mm: float = field(default=3.0, metadata={"help": "noise on self-body commands [mm]"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where the pretrained JMM is cached"})
+    friction_scale: float = field(
+        default=1.0, metadata={"help": "scale of the body's joint friction (0: no friction, no hysteresis source)"}
+    )
+    site_error_mm: float = field(
+        default=2.5, metadata={"help": "std of the body's muscle-site errors against the design [mm]"}
+    )
 
     def __post_init__(self) -> None:
         parse_target_deg(self.target_deg)
+        from olfc.errors import ConfigError
+
+        if not (np.isfinite(self.friction_scale) and 0.0 <= self.friction_scale <= 10.0):
+            raise ConfigError(f"--friction-scale must be within [0, 10], got {self.friction_scale}")
+        if not (np.isfinite(self.site_error_mm) and 0.0 <= self.site_error_mm <= 20.0):
+            raise ConfigError(f"--site-error-mm must be within [0, 20] mm, got {self.site_error_mm}")
+
+    def body_overrides(self) -> dict:
+        """`SimArmConfig` fields this experiment changes."""
+        from olfc.sim import SimArmConfig
+
+        friction = tuple(self.friction_scale * f for f in SimArmConfig().joint_friction_Nm)
+        return {"joint_friction_Nm": friction, "site_error_mm": self.site_error_mm}
 
 
 def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
-    arm, geo = make_arm(config.body_seed, config.seed)
+    arm, geo = make_arm(config.body_seed, config.seed, **config.body_overrides())
     theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
     proto = ProtocolConfig(n_trial_max=config.n_trial_max, n_rand_max=config.n_rand_max)
     starts = draw_starts(np.random.default_rng(config.seed), proto.n_rand_max, proto.start_range_deg)

@@ -27,7 +27,15 @@ class AllConfig:
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
     stamp_metrics: str = field(
         default="runs/stamp_task/metrics.json",
-        metadata={"help": "metrics.json of a `stamp-task` run for finding 8 (read if it exists)"},
+        metadata={"help": "metrics.json of a `stamp-task` run (shown with finding 8; read if it exists)"},
+    )
+    sweep_metrics: str = field(
+        default="runs/stamp_sweep/metrics.json",
+        metadata={"help": "metrics.json of a `stamp-sweep` run: the verdict of finding 8 (read if it exists)"},
+    )
+    benchmark_metrics: str = field(
+        default="runs/benchmark/metrics.json",
+        metadata={"help": "metrics.json of `olfc-experiment benchmark`: its table in report.md (read if it exists)"},
     )
 
 
@@ -62,12 +70,16 @@ def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
         if progress:
             print(f"== {name}", flush=True)
         results[name] = fn(cfg, out_dir / name, progress)
-    stamp_path = Path(config.stamp_metrics)
-    if stamp_path.is_file():
-        import json
+    import json
 
-        results["stamp"] = json.loads(stamp_path.read_text())
-        results["stamp"]["_path"] = str(stamp_path)
+    for key, path in (
+        ("stamp", config.stamp_metrics),
+        ("sweep", config.sweep_metrics),
+        ("benchmark", config.benchmark_metrics),
+    ):
+        if Path(path).is_file():
+            results[key] = json.loads(Path(path).read_text())
+            results[key]["_path"] = str(path)
     report = _report(results)
     (out_dir / "report.md").write_text(report)
     metrics = {
@@ -119,38 +131,46 @@ def _report(r: dict) -> str:
     a_bef, b_bef = np.array(A["before"]["mean_deg"]), np.array(B["before"]["mean_deg"])
     both_better = a_after[1:6].mean() < a_bef[1:6].mean() and b_after[1:6].mean() < b_bef[1:6].mean()
     b_faster = b_after[1:6].mean() < a_after[1:6].mean()
+    b_quick = B["episodes_to_converge"] is not None and B["episodes_to_converge"] <= 3
     rows.append(
         (
-            "3. after learning both converge far better than before; Type B faster than A",
+            "3. during learning Type B converges within a few episodes; after learning both converge far better "
+            "than before; Type B faster than A",
             f"A t0..5 before {_fmt(a_bef)} / after {_fmt(a_after)}; B before {_fmt(b_bef)} / after "
             f"{_fmt(b_after)}; B episodes to ≤ 2°: {B['episodes_to_converge']}",
-            _yn(both_better and b_faster, both_better or b_faster),
-            "yes if both after < before (mean t1..5) and B < A",
+            _yn(both_better and b_faster and b_quick, sum([both_better, b_faster, b_quick]) >= 2),
+            "yes if B reaches ≤ 2° within 3 learning episodes, both after < before (mean t1..5) and B < A; "
+            "partly if two of the three hold",
         )
     )
-    if "noise" in A and "noise" in B:
-        an, bn = np.array(A["noise"]["after"]["mean_deg"]), np.array(B["noise"]["after"]["mean_deg"])
-        a_deg = an[1:6].mean() - a_after[1:6].mean()
-        b_deg = bn[1:6].mean() - b_after[1:6].mean()
-        rows.append(
-            (
-                "4. 0–5 mm noise degrades Type A markedly, not Type B",
-                f"mean t1..5 change with noise: A {a_deg:+.1f}°, B {b_deg:+.1f}°",
-                _yn(a_deg > 2 and abs(b_deg) < 1, a_deg > b_deg + 1),
-                "yes if A +> 2° and |B| < 1°",
+    for key, reading in (("noise", "noise on the stored Δl"), ("noise_command", "noise on the executed command")):
+        if key in A and key in B:
+            an, bn = np.array(A[key]["after"]["mean_deg"]), np.array(B[key]["after"]["mean_deg"])
+            a_deg = an[1:6].mean() - a_after[1:6].mean()
+            b_deg = bn[1:6].mean() - b_after[1:6].mean()
+            rows.append(
+                (
+                    f"4. 0–5 mm noise degrades Type A markedly, not Type B ({reading})",
+                    f"mean t1..5 change with noise: A {a_deg:+.1f}°, B {b_deg:+.1f}°",
+                    _yn(a_deg > 2 and abs(b_deg) < 1, a_deg > b_deg + 1 and abs(b_deg) < 2),
+                    "yes if A +> 2° and |B| < 1°; partly if A degrades ≥ 1° more than B and |B| < 2°",
+                )
             )
-        )
     l0, l1, l2 = (np.array(lo[k]["mean_deg"]) for k in ("L0", "L1", "L2"))
     f0, f1, f2 = (np.array(lo[k]["tension_norm_N"]) for k in ("L0", "L1", "L2"))
-    order = l0[1:].mean() <= l2[1:].mean() <= l1[1:].mean()
-    tension = (f1[-1] - f1[1]) > (f2[-1] - f2[1])
+    m0, m1, m2 = l0[1:].mean(), l1[1:].mean(), l2[1:].mean()
+    order = m0 <= m2 + 0.1 and m2 <= m1 + 0.1 and m0 < m1  # 0.1° margins: ties count as ordered
+    rise1 = f1[-1] - f1[1] > 0.1 * f1[1]
+    flat2 = abs(f2[-1] - f2[1]) <= 0.1 * f2[1]
+    tension = rise1 and flat2
     rows.append(
         (
             "5. L1, L2 less accurate than L0, L2 better than L1; ‖f‖ rises with L1, flat with L2",
             f"mean t1..5: L0 {l0[1:].mean():.1f}, L1 {l1[1:].mean():.1f}, L2 {l2[1:].mean():.1f}°; ‖f‖ t1→t5: "
             f"L0 {f0[1]:.0f}→{f0[-1]:.0f}, L1 {f1[1]:.0f}→{f1[-1]:.0f}, L2 {f2[1]:.0f}→{f2[-1]:.0f} N",
             _yn(order and tension, order or tension),
-            "yes if L0 ≤ L2 ≤ L1 and L1's ‖f‖ rises more",
+            "yes if L0 ≤ L2 ≤ L1 (0.1° margins, L0 < L1), L1's ‖f‖ rises by > 10 % from t1 to the last trial and "
+            "L2's stays within ± 10 % (flat); partly if either the order or the tension pattern holds",
         )
     )
     bef, lea, pay, ben = (np.array(si[k]["mean_deg"]) for k in ("before", "learned", "payload", "bent"))
@@ -171,11 +191,15 @@ def _report(r: dict) -> str:
         (
             "7. over 5 random targets, N_trial=1 lower after learning for every target; N_trial=5 similar",
             f"N1 before {_fmt(n1b, 5)} / after {_fmt(n1a, 5)}; N5 before {_fmt(n5b, 5)} / after {_fmt(n5a, 5)}",
-            _yn(bool(np.all(n1a < n1b)), bool(np.mean(n1a) < np.mean(n1b))),
-            "yes if every target's N1 is lower",
+            _yn(
+                bool(np.all(n1a < n1b)) and abs(np.mean(n5a) - np.mean(n5b)) <= 1.0,
+                bool(np.mean(n1a) < np.mean(n1b)),
+            ),
+            "yes if every target's N1 is lower after learning and the mean N5 differs by ≤ 1°; partly if the mean "
+            "N1 is lower",
         )
     )
-    rows.append(_stamp_row(r.get("stamp")))
+    rows.append(_stamp_row(r.get("stamp"), r.get("sweep")))
     lines = [
         "# OLFC reproduction report",
         "",
@@ -185,6 +209,17 @@ def _report(r: dict) -> str:
         "|---|---|---|---|",
     ]
     lines += [f"| {a} | {m} | {y} | {rule} |" for a, m, y, rule in rows]
+    if "benchmark" in r:
+        from olfc.experiments.benchmark_report import goal_lines, summary_rows
+
+        lines += [
+            "",
+            f"## Benchmark over bodies and targets (`{r['benchmark']['_path']}`, plain commands)",
+            "",
+            *goal_lines(r["benchmark"]),
+            "",
+            *summary_rows(r["benchmark"]),
+        ]
     lines += [
         "",
         "## Variants beyond the paper (structures, after learning, mean error t0..t10, deg)",
@@ -212,23 +247,33 @@ def _report(r: dict) -> str:
     return "\n".join(lines)
 
 
-def _stamp_row(m: dict | None) -> tuple[str, str, str, str]:
-    """Finding 8 from a `stamp-task` metrics.json (the stamp task lives in `stamp_task`, outside `olfc`)."""
+def _stamp_row(m: dict | None, sweep: dict | None = None) -> tuple[str, str, str, str]:
+    """Finding 8: the verdict from a `stamp-sweep` (curves padded to equal length over its runs); the single
+    `stamp-task` run is shown next to it."""
     name = "8. stamp task: error per step converges better after learning; placement not exact"
-    rule = "yes if after ≤ before at every step and the run completed; partly if it completed"
-    if m is None:
-        return name, "no stamp-task metrics found (run `stamp-task --out runs/stamp_task` first)", "no", rule
-    before, after = m.get("before") or {}, m.get("after") or {}
-    b = [v for v in before.get("position_error_mm", []) if v is not None]
-    a = [v for v in after.get("position_error_mm", []) if v is not None]
-    imp = m.get("imprint", {})
-    ce = imp.get("center_error_mm")
-    text = (
-        f"before {_fmt(b, 16)} mm; after {_fmt(a, 16)} mm; imprint centre "
-        f"{'n/a' if ce is None else f'{ce:.1f}'} mm, peak {imp.get('peak_force_N', 0):.0f} N "
-        f"(`{m.get('_path', '')}`)"
+    rule = (
+        "over the stamp sweep (curves padded to equal length): yes if the median after curve ≤ the median before "
+        "curve at every step from 1 and at least half of the runs are at or below their before curve at every "
+        "step; partly if the median after curve is at or below before on most steps"
     )
-    completed = bool(a) and not m.get("aborted", True)
-    n = min(len(a), len(b))
-    below = completed and n > 0 and all(a[i] <= b[i] for i in range(n))
-    return name, text, _yn(below, completed), rule
+    single = ""
+    if m is not None:
+        imp = m.get("imprint", {})
+        ce = imp.get("center_error_mm")
+        a = [v for v in (m.get("after") or {}).get("position_error_mm", []) if v is not None]
+        b = [v for v in (m.get("before") or {}).get("position_error_mm", []) if v is not None]
+        single = (
+            f"single run (`{m.get('_path', '')}`): before {_fmt(b, 16)} mm; after {_fmt(a, 16)} mm; imprint centre "
+            f"{'n/a' if ce is None else f'{ce:.1f}'} mm. "
+        )
+    if sweep is None or "median_curve_after_mm" not in sweep:
+        return name, single + "no stamp-sweep metrics found (run `stamp-sweep`)", "no", rule
+    B = np.array([np.nan if v is None else v for v in sweep["median_curve_before_mm"]], float)
+    A = np.array([np.nan if v is None else v for v in sweep["median_curve_after_mm"]], float)
+    ok = (A[1:] <= B[1:] + 1e-9) | np.isnan(A[1:]) | np.isnan(B[1:])
+    runs_ok, n = sweep["runs_every_step_after_le_before"], sweep["n_runs"]
+    text = (
+        single + f"sweep (`{sweep.get('_path', '')}`, {n} runs): median after ≤ before at {int(ok.sum())} of "
+        f"{ok.size} steps; {runs_ok} of {n} runs at or below before at every step"
+    )
+    return name, text, _yn(bool(ok.all()) and runs_ok >= n / 2, bool(ok.mean() > 0.5)), rule

@@ -5,7 +5,11 @@ For every variant, on a fresh arm (same body and seed, so the same starts):
 - `during`: Graph_raw(θ_ref, 5, n_learn) with online learning on (the paper's Fig. 6 top);
 - `after`: Graph_ave(θ_ref, 10, n_eval) with the learned network frozen (the paper's 5 trials are
   the first 6 entries; trials 6..10 show whether the method stalls);
-- `noise`: the same learning with U[0, 5 mm) added to the stored Δl, then `noise.after`.
+- `noise` (Type A and B only): the same learning with U[0, 5 mm) added to the stored Δl (noise on the label), then
+  `noise.after`;
+- `noise_command`: the same learning with U[0, 5 mm) added to every executed command (actuator noise;
+  the learner stores the executed Δl), then `noise_command.after` (both readings of the paper's
+  finding 4).
 BFC (geometric) runs on the same evaluation starts. `episodes_to_converge`: the first learning
 episode (1-based) whose last error is ≤ `converge_deg`, or None.
 """
@@ -20,7 +24,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from olfc.control.command_noise import NoisyCommandBody
 from olfc.experiments.olfc_common import (
+    PAPER_VARIANTS,
     VARIANT_DESCRIPTIONS,
     VARIANTS,
     TargetExperiment,
@@ -38,7 +44,10 @@ __all__ = ["StructuresConfig", "run"]
 
 @dataclass(frozen=True)
 class StructuresConfig(TargetExperiment):
-    variants: str = field(default=",".join(VARIANTS), metadata={"help": f"comma list from {','.join(VARIANTS)}"})
+    variants: str = field(
+        default=",".join(v for v in VARIANTS if v != "band_edge"),
+        metadata={"help": f"comma list from {','.join(VARIANTS)}"},
+    )
     n_trial_learn: int = field(default=5, metadata={"help": "feedback steps per learning episode, paper: 5"})
     n_trial_eval: int = field(default=10, metadata={"help": "feedback steps per evaluation episode"})
     noise_mm: float = field(default=5.0, metadata={"help": "upper bound of the uniform noise on stored Δl [mm]"})
@@ -72,11 +81,20 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
     variants = config.variant_list()
     for variant in tqdm(variants, desc="variants", disable=not progress):
         res: dict = {"description": VARIANT_DESCRIPTIONS[variant]}
-        runs = [("clean", 0.0)] + ([("noise", config.noise_mm * 1e-3)] if config.with_noise else [])
+        noisy = [("noise", config.noise_mm * 1e-3), ("noise_command", config.noise_mm * 1e-3)]
+        runs = [("clean", 0.0)] + (noisy if config.with_noise and variant in PAPER_VARIANTS else [])
         for label, noise in runs:
             arm, geo = make_body(config, theta_ref)
+            if label == "noise_command":  # the executed command is noisy; the learner stores what was executed
+                arm = NoisyCommandBody(arm, noise, rng=config.seed + 303)
             lc = make_learned(
-                variant, geo, cache, config.seed, noise_m=noise, progress=progress, pretrain=config.pretrain()
+                variant,
+                geo,
+                cache,
+                config.seed,
+                noise_m=noise if label == "noise" else 0.0,
+                progress=progress,
+                pretrain=config.pretrain(),
             )
             ff = geo.motor_lengths
             t_learn = time.perf_counter()
@@ -110,13 +128,14 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
                 res["after"] = after.summary()
                 first = first_below(during.raw_deg[:, -1], config.converge_deg)  # 0-based episode index
                 res["episodes_to_converge"] = None if first is None else first + 1  # 1-based, as documented
-                res["samples_stored"] = len(lc.learner.store)
-                res["updates"] = lc.learner.updates
+                if lc.network is not None:
+                    res["samples_stored"] = len(lc.learner.store)
+                    res["updates"] = lc.learner.updates
                 res["learning_wall_s"] = learn_s
                 if hasattr(lc.controller, "fallbacks"):
                     res["fallback_steps"] = lc.controller.fallbacks
             else:
-                res["noise"] = {"during": {"raw_deg": during.raw_deg}, "after": after.summary()}
+                res[label] = {"during": {"raw_deg": during.raw_deg}, "after": after.summary()}
         res["never_worse_than_BFC"] = bool(np.all(res["after"]["mean_deg"][1:] <= bfc.mean_deg[1:] + 1e-9))
         res["peak_tension_at_or_below_BFC"] = bool(res["after"]["peak_tension_N"] <= bfc.summary()["peak_tension_N"])
         metrics[variant] = res
@@ -155,7 +174,9 @@ def _plot(out_dir: Path, m: dict, variants: list[str]) -> None:
                 np.arange(len(mean)), mean, yerr=np.sqrt(m[v][key]["var_deg2"]), color=style, label=key, capsize=2
             )
         if "noise" in m[v]:
-            ax.plot(m[v]["noise"]["after"]["mean_deg"], "C3--", label="after, noisy learning")
+            ax.plot(m[v]["noise"]["after"]["mean_deg"], "C3--", label="after, noise on stored Δl")
+        if "noise_command" in m[v]:
+            ax.plot(m[v]["noise_command"]["after"]["mean_deg"], "C4-.", label="after, noise on the command")
         ax.plot(m["BFC"]["mean_deg"], "k:", label="BFC")
         ax.set_yscale("log")
         ax.set_xlabel("N_trial")

@@ -46,13 +46,18 @@ def runs(tmp_path_factory):
 
 
 def test_structures_keys(runs):
-    """structures: per variant before/during/after/noise, episodes_to_converge, peaks; BFC; a PNG."""
+    """structures: per variant before/during/after (and both noise readings for A, B), episodes_to_converge,
+    peaks; BFC; a PNG."""
     root, _ = runs
     m = json.loads((root / "structures" / "metrics.json").read_text())
     for v in ("A", "B", "B_first"):
         assert np.array(m[v]["during"]["raw_deg"]).shape == (2, 3)
         assert len(m[v]["before"]["mean_deg"]) == 3 and len(m[v]["after"]["mean_deg"]) == 3
-        assert len(m[v]["noise"]["after"]["mean_deg"]) == 3
+        if v in ("A", "B"):  # both readings of finding 4, for the paper's structures only
+            assert len(m[v]["noise"]["after"]["mean_deg"]) == 3
+            assert len(m[v]["noise_command"]["after"]["mean_deg"]) == 3
+        else:
+            assert "noise" not in m[v]
         assert "episodes_to_converge" in m[v] and m[v]["after"]["peak_tension_N"] > 0
         last = np.array(m[v]["during"]["raw_deg"])[:, -1]  # each learning episode's last error [deg]
         hit = np.flatnonzero(last <= 2.0)
@@ -91,7 +96,7 @@ def test_bench_reports_positive_timings(runs):
 
 
 def test_report_table_has_a_verdict_per_finding(runs):
-    """report.md answers findings 1–8 with yes/partly/no computed from the metrics."""
+    """report.md answers findings 1–8 (finding 4 in both noise readings) with yes/partly/no from the metrics."""
     from olfc.experiments import bfc, hysteresis
 
     root, out = runs
@@ -105,21 +110,22 @@ def test_report_table_has_a_verdict_per_finding(runs):
     )
     text = report_all._report(out)
     rows = [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
-    assert [r[2] for r in rows] == list("12345678")
+    assert [r[2] for r in rows] == list("123445678")
     assert all(any(f"| {v} |" in r for v in ("yes", "partly", "no")) for r in rows)
 
 
 def test_stamp_row_verdicts():
-    """Finding 8: 'yes' only when the after curve is below the before curve everywhere and the run completed."""
-    run = {
-        "aborted": False,
-        "imprint": {"center_error_mm": 3.0, "peak_force_N": 20.0},
-        "before": {"position_error_mm": [80.0, 40.0, 10.0]},
-        "after": {"position_error_mm": [80.0, 30.0, 5.0]},
+    """Finding 8 over the stamp sweep: 'yes' only when the median after curve is at or below the median before
+    curve at every step and at least half the runs are below theirs everywhere; 'partly' on most steps."""
+    sweep = {
+        "median_curve_before_mm": [80.0, 40.0, 10.0, 5.0],
+        "median_curve_after_mm": [80.0, 30.0, 5.0, 4.0],
+        "runs_every_step_after_le_before": 5,
+        "n_runs": 9,
     }
-    assert report_all._stamp_row(run)[2] == "yes"
-    run["after"]["position_error_mm"] = [80.0, 50.0, 5.0]
-    assert report_all._stamp_row(run)[2] == "partly"
-    run["aborted"] = True
-    assert report_all._stamp_row(run)[2] == "no"
-    assert report_all._stamp_row(None)[2] == "no"
+    assert report_all._stamp_row(None, sweep)[2] == "yes"
+    sweep["runs_every_step_after_le_before"] = 2
+    assert report_all._stamp_row(None, sweep)[2] == "partly"
+    sweep["median_curve_after_mm"] = [80.0, 50.0, 12.0, 4.0]
+    assert report_all._stamp_row(None, sweep)[2] == "no"
+    assert report_all._stamp_row({"imprint": {}}, None)[2] == "no"

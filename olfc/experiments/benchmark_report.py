@@ -1,0 +1,153 @@
+"""The benchmark's results page, generated from its `metrics.json` (never typed by hand).
+
+`python -m olfc.experiments.benchmark_report runs/benchmark/metrics.json --out docs/benchmark.md`
+(`make docs`) rewrites the page; `olfc-experiment benchmark` writes the same page as `benchmark.md`
+next to its metrics, and `olfc-experiment all` puts its summary table into `report.md`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["goal_lines", "render_page", "summary_rows"]
+
+_TRIALS = (1, 2, 5, 10)
+
+
+def _f(v, fmt="{:.2f}") -> str:
+    return "—" if v is None else fmt.format(v)
+
+
+def _curve(mean, k) -> str:
+    return _f(mean[k]) if k < len(mean) and mean[k] is not None else "—"
+
+
+def summary_rows(m: dict) -> list[str]:
+    """Markdown rows of the summary table: one per controller, setup-averaged."""
+    s = m["summary"]
+    head = " | ".join(f"t{k}" for k in _TRIALS)
+    lines = [
+        f"| controller | never worse than BFC | peak ≤ 1.05 × BFC | mean error {head} [deg] | "
+        "trials to ≤ 1° (median) | learning episodes to ≤ 2° (median) |",
+        "|---" * (5 + len(_TRIALS)) + "|",
+    ]
+    for name, row in s.items():
+        if not isinstance(row, dict):
+            continue
+        label = f"**{name}** (default learned)" if name == s["default_learned"] else name
+        if name == "oracle":
+            label = "oracle (simulation only: physical limit)"
+        mean = row["mean_deg"]
+        cells = " | ".join(_curve(mean, k) for k in _TRIALS)
+        lines.append(
+            f"| {label} | {row['never_worse_setups']}/{row['n_setups']} | {row['tension_ok_setups']}/{row['n_setups']} "
+            f"| {cells} | {_f(row['trials_to_1deg_median'], '{:.1f}')} | "
+            f"{_f(row['learn_episodes_to_converge_median'], '{:.1f}')} |"
+        )
+    return lines
+
+
+def setup_rows(m: dict) -> list[str]:
+    """Markdown rows per setup and controller: errors at t1/t2/t5/t10 and peak tension."""
+    lines = [
+        "| body | θ_ref [deg] | controller | " + " | ".join(f"t{k}" for k in _TRIALS) + " | peak [N] | stops |",
+        "|---" * (5 + len(_TRIALS)) + "|",
+    ]
+    for s in m["setups"]:
+        target = ", ".join(f"{v:.0f}" for v in s["target_deg"])
+        for name, row in s["controllers"].items():
+            cells = " | ".join(_curve(row["mean_deg"], k) for k in _TRIALS)
+            lines.append(
+                f"| {s['body_seed']} | ({target}) | {name} | {cells} | {row['peak_tension_N']:.0f} "
+                f"| {len(row['stops'])} |"
+            )
+    return lines
+
+
+def goal_lines(m: dict) -> list[str]:
+    """The goals of the default learned controller, each with met / not met and the figures."""
+    s = m["summary"]
+    name = s["default_learned"]
+    me, ref = s[name], s["BFC"]
+    n = me["n_setups"]
+    t2_me, t2_ref = me["mean_deg"][2], ref["mean_deg"][2]
+    ratio = t2_me / t2_ref if t2_ref else float("nan")
+    out = [
+        f"- Never worse than BFC (mean error ≤ BFC's + 0.1° at every N_trial = 1..10): "
+        f"{me['never_worse_setups']} of {n} setups: **{'met' if me['never_worse_setups'] == n else 'not met'}**.",
+        f"- Peak tension ≤ 1.05 × BFC's: {me['tension_ok_setups']} of {n} setups: "
+        f"**{'met' if me['tension_ok_setups'] == n else 'not met'}**.",
+        f"- Setup-averaged error at N_trial = 2 at most half of BFC's: {t2_me:.2f}° against {t2_ref:.2f}° "
+        f"(ratio {ratio:.2f}): **{'met' if ratio <= 0.5 else 'not met'}**.",
+    ]
+    short = s.get(f"{name}@{m['config']['moonshot_episodes']}")
+    if short is not None:
+        t2 = short["mean_deg"][2]
+        out.append(
+            f"- Moonshot, ≤ 1° at N_trial = 2 after ≤ {m['config']['moonshot_episodes']} learning episodes: "
+            f"{t2:.2f}° (setup average): **{'met' if t2 <= 1.0 else 'not met'}**."
+        )
+    return out
+
+
+def render_page(m: dict, source: str = "runs/benchmark/metrics.json") -> str:
+    """The whole results page as Markdown."""
+    c = m["config"]
+    n_setups = len(m["setups"])
+    lines = [
+        "# Benchmark: learned controllers against BFC with plain commands",
+        "",
+        f"Generated from `{source}` by `python -m olfc.experiments.benchmark_report` (`make docs`); "
+        "do not edit by hand. Command: `olfc-experiment benchmark --out runs/benchmark` "
+        f"(body seeds {c['body_seeds']}, targets {c['targets'] or 'θ_0 and two drawn from the start box'}, "
+        f"seed {c['seed']}, {c['learn_episodes']} learning episodes × 5 trials, {c['eval_starts']} evaluation "
+        f"starts × {c['trials']} trials, dither {c['dither_deg']}°); {n_setups} setups, runtime "
+        f"{m['runtime_s'] / 60:.1f} min.",
+        "",
+        "Error = ‖θ_ref − θ‖₂ over the five joints after N_trial feedback commands, mean over the evaluation "
+        "starts, then over the setups. N_trial = 0 is the geometric feed-forward move (the same for every "
+        "controller). The oracle tries its commands on the simulated body before it sends them "
+        f"({c['oracle_rollouts']} rollouts per step, {c['oracle_starts']} starts): it is the limit of what one "
+        "command can do, not a controller a robot could run. `NAME@k` is NAME after only k learning episodes.",
+        "",
+        "## Goals of the default learned controller",
+        "",
+        *goal_lines(m),
+        "",
+        "## Summary over the setups",
+        "",
+        *summary_rows(m),
+        "",
+        "## Per setup",
+        "",
+        *setup_rows(m),
+        "",
+        "The run also writes `benchmark.png` (one panel per setup) next to its `metrics.json`.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Write the benchmark results page from a benchmark metrics.json.")
+    parser.add_argument("metrics", type=Path, nargs="?", default=Path("runs/benchmark/metrics.json"))
+    parser.add_argument("--out", type=Path, default=Path("docs/benchmark.md"), help="page to write")
+    args = parser.parse_args(argv)
+    try:
+        m = json.loads(args.metrics.read_text())
+        page = render_page(m, str(args.metrics))
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        print(f"benchmark_report: error: no benchmark metrics.json at {args.metrics}: {exc}", file=sys.stderr)
+        return 2
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(page)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

@@ -1,0 +1,127 @@
+"""The benchmark's summary, computed as defined, on a small synthetic table; its options; a tiny run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from olfc.errors import ConfigError
+from olfc.experiments import benchmark
+from olfc.experiments.benchmark import BenchmarkConfig, default_targets_deg, summary_table
+from olfc.experiments.cli import join_negative_values
+from olfc.protocol import START_RANGE_DEG
+
+
+def _row(mean, peak, converge=None):
+    row = {"mean_deg": mean, "raw_deg": [mean], "peak_tension_N": peak, "stops": []}
+    if converge != "none":
+        row["learn_episodes_to_converge"] = converge
+    return row
+
+
+def _synthetic():
+    bfc1 = [10, 8, 6, 4, 2, 1.0]
+    bfc2 = [10, 9, 8, 7, 6, 5.0]
+    return [
+        {
+            "body_seed": 0,
+            "target_deg": [0] * 5,
+            "controllers": {
+                "BFC": _row(bfc1, 300.0, "none"),
+                "X": _row([10, 4, 2, 1.0, 0.5, 0.5], 310.0, 2),  # never worse, 310 ≤ 315: ok
+                "Y": _row([10, 8.05, 6.2, 4, 2, 1.0], 320.0, None),  # 6.2 > 6 + 0.1 at k = 2; 320 > 315
+            },
+        },
+        {
+            "body_seed": 1,
+            "target_deg": [0] * 5,
+            "controllers": {
+                "BFC": _row(bfc2, 400.0, "none"),
+                "X": _row([10, 9.05, 8, 7, 6, 5.2], 400.0, 4),  # 5.2 > 5.1 at k = 5
+                "Y": _row([10, 2, 1, 0.8, 0.8, 0.8], 380.0, 1),
+            },
+        },
+    ]
+
+
+def test_summary_counts_follow_the_definitions():
+    """never_worse: mean[k] ≤ BFC's + 0.1° for every k ≥ 1; tension_ok: peak ≤ 1.05 × BFC's; medians with
+    'never' counted as infinite."""
+    s = summary_table(_synthetic(), default_learned="X")
+    assert s["default_learned"] == "X"
+    assert (s["X"]["never_worse_setups"], s["X"]["tension_ok_setups"], s["X"]["n_setups"]) == (1, 2, 2)
+    assert (s["Y"]["never_worse_setups"], s["Y"]["tension_ok_setups"]) == (1, 1)
+    assert (s["BFC"]["never_worse_setups"], s["BFC"]["tension_ok_setups"]) == (2, 2)
+    np.testing.assert_allclose(s["X"]["mean_deg"], [10, 6.525, 5, 4, 3.25, 2.85])
+    assert s["X"]["trials_to_1deg_median"] is None  # setup 1: trial 3; setup 2: never → median never
+    assert s["Y"]["trials_to_1deg_median"] == 3.5  # trials 5 and 2
+    assert s["BFC"]["trials_to_1deg_median"] is None
+    assert s["X"]["learn_episodes_to_converge_median"] == 3.0
+    assert s["Y"]["learn_episodes_to_converge_median"] is None  # never, 1 → median of (inf, 1) is inf
+    assert s["BFC"]["learn_episodes_to_converge_median"] is None
+
+
+def test_default_targets_are_theta0_and_two_fixed_draws_from_the_start_box():
+    targets = default_targets_deg()
+    assert targets[0] == [30.0, -30.0, 30.0, -60.0, 30.0]
+    assert targets == default_targets_deg()
+    for t in targets[1:]:
+        assert np.all(np.asarray(t) >= START_RANGE_DEG[:, 0]) and np.all(np.asarray(t) <= START_RANGE_DEG[:, 1])
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"targets": "1,2,3"},
+        {"targets": "30,-30,30,-60,30;400,0,0,0,0"},
+        {"body_seeds": "a,b"},
+        {"body_seeds": "-1"},
+        {"variants": "Z"},
+        {"oracle_starts": 9},
+        {"trials": 0},
+        {"seed": -1},
+    ],
+)
+def test_bad_options_are_config_errors(kwargs):
+    with pytest.raises(ConfigError):
+        BenchmarkConfig(**kwargs)
+
+
+def test_the_default_learned_controller_always_runs():
+    assert BenchmarkConfig(variants="B_first").variant_list() == ["A", "B", "B_first", "band_edge"]
+
+
+def test_negative_values_after_an_option_are_values():
+    argv = ["benchmark", "--targets", "-10,-60,0,-30,0;5,-5,5,-50,5", "--seed", "1", "--no-progress"]
+    assert join_negative_values(argv) == [
+        "benchmark",
+        "--targets=-10,-60,0,-30,0;5,-5,5,-50,5",
+        "--seed",
+        "1",
+        "--no-progress",
+    ]
+
+
+def test_a_tiny_benchmark_writes_the_documented_keys(tmp_path):
+    config = BenchmarkConfig(
+        body_seeds="0",
+        targets="30,-30,30,-60,30",
+        learn_episodes=1,
+        eval_starts=1,
+        trials=2,
+        oracle_starts=1,
+        oracle_rollouts=2,
+        moonshot_episodes=1,
+        cache_dir=str(tmp_path / "cache"),
+        pretrain_samples=2000,
+        pretrain_epochs=2,
+    )
+    benchmark.run(config, tmp_path / "out", progress=False)
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    (setup,) = m["setups"]
+    assert set(setup["controllers"]) == {"BFC", "A", "B", "band_edge", "band_edge@1", "oracle"}
+    for row in setup["controllers"].values():
+        assert len(row["mean_deg"]) == 3 and {"raw_deg", "peak_tension_N", "stops"} <= set(row)
+    assert m["summary"]["default_learned"] == "band_edge"
+    assert m["summary"]["band_edge"]["n_setups"] == 1
+    assert (tmp_path / "out" / "benchmark.png").is_file()
