@@ -12,30 +12,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import ClassVar
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
 from olfc.body import JOINT_NAMES, MUSCLE_NAMES
+from olfc.design import DESIGN_MJCF, muscle_routes
 from olfc.errors import OlfcError
-from olfc.sim.arm import DESIGN_MJCF
 
 __all__ = ["GeometricModel", "muscle_routes"]
-
-
-def muscle_routes(design: Path = DESIGN_MJCF) -> dict[str, list[str]]:
-    """Site names of each muscle's route in the design MJCF, origin first (wrap geoms dropped)."""
-    model = mujoco.MjModel.from_xml_path(str(design))
-    routes: dict[str, list[str]] = {}
-    for name in MUSCLE_NAMES:
-        t = model.tendon(name).id
-        adr, num = model.tendon_adr[t], model.tendon_num[t]
-        routes[name] = [
-            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, int(model.wrap_objid[w]))
-            for w in range(adr, adr + num)
-            if model.wrap_type[w] == mujoco.mjtWrap.mjWRAP_SITE
-        ]
-    return routes
 
 
 class GeometricModel:

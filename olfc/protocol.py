@@ -30,6 +30,7 @@ __all__ = [
     "GraphResult",
     "ProtocolConfig",
     "TransitionObserver",
+    "command_posture",
     "draw_starts",
     "parse_target_deg",
     "run_episode",
@@ -173,6 +174,15 @@ def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray = 
     """`n` random start postures [rad], (n, 5), uniform in the box [deg]."""
     box = np.deg2rad(np.asarray(start_range_deg, dtype=float))
     return rng.uniform(box[:, 0], box[:, 1], size=(n, 5))
+
+
+def command_posture(body: MusculoskeletalBody, geo, theta: np.ndarray, slack_m: float = 0.008) -> BodyState:
+    """Command `geo.motor_lengths(theta)`; if a muscle hits its tension limit (the design model underestimates
+    wrapped paths), retry once with every muscle `slack_m` [m] longer. Returns the body state."""
+    try:
+        return body.command(geo.motor_lengths(theta))
+    except TensionLimitError:
+        return body.command(geo.motor_lengths(theta) + slack_m)
 
 
 def run_episode(

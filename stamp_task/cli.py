@@ -19,11 +19,11 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
+from olfc.protocol import command_posture
 
 __all__ = [
     "EstimateConfig",
     "TaskConfig",
-    "command_posture",
     "estimate_main",
     "run_estimation",
     "run_task",
@@ -34,24 +34,13 @@ __all__ = [
 POSTURE_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
 
 
-def command_posture(arm, geo, theta: np.ndarray, slack_m: float = 0.008):
-    """Command `geo.motor_lengths(theta)`; if a muscle hits its tension limit (the design model underestimates
-    wrapped paths), retry once with every muscle `slack_m` [m] longer. Returns the body state."""
-    from olfc.errors import TensionLimitError
-
-    try:
-        return arm.command(geo.motor_lengths(theta))
-    except TensionLimitError:
-        return arm.command(geo.motor_lengths(theta) + slack_m)
-
-
 def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None):
     """The calibration of `calibration_file`, or a fresh one calibrated into `out_dir/calibration/`; the render
     size of `config` (width, height [px]) must match it. Returns (calibration, its file)."""
     from calibration.files import load_calibration
 
     if calibration_file is None:
-        from calibration.cli import CalibrateConfig, run_calibration
+        from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
         run_calibration(
             CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),

@@ -16,8 +16,8 @@ import numpy as np
 import pinocchio as pin
 
 from olfc.body import JOINT_NAMES
+from olfc.design import DESIGN_MJCF
 from olfc.errors import OlfcError
-from olfc.sim.arm import DESIGN_MJCF
 
 __all__ = ["ArmKinematics", "IKConfig", "IKResult", "KinematicsError"]
 

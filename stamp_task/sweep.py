@@ -140,7 +140,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     args = p.parse_args(argv)
-    from calibration.cli import CalibrateConfig, run_calibration
+    from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
     t0 = time.perf_counter()
     try:

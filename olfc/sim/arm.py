@@ -17,20 +17,18 @@ import dataclasses
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, MUSCLE_NAMES, BodyState
+from olfc.design import DESIGN_MJCF
 from olfc.errors import ConfigError, InvalidCommandError, TensionLimitError
 from olfc.sim.muscle import WireLaw
 
 __all__ = ["DESIGN_MJCF", "SimArmConfig", "SimulatedArm"]
 
-#: Path of the design (nominal) MJCF shipped as package data.
-DESIGN_MJCF: Path = Path(str(resources.files("olfc.sim") / "assets" / "left_arm.xml"))
 
 _HAND_BODY = "hand"
 _ELBOW_BODY = "elbow_pitch_link"

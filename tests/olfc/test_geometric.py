@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 
 from olfc.body import JOINT_LIMITS_DEG
+from olfc.design import DESIGN_MJCF
 from olfc.geometric import GeometricModel, muscle_routes
-from olfc.sim import DESIGN_MJCF
 
 
 def _random_postures(rng, n):

@@ -7,8 +7,8 @@ import pytest
 from calibration.files import Calibration, HandBoardSpec, MarkerSpec
 from calibration.transforms import invert, transform_errors
 from olfc.geometric import GeometricModel
+from olfc.protocol import command_posture
 from olfc.sim import SimArmConfig, SimulatedArm
-from stamp_task.cli import command_posture
 from stamp_task.estimation import JointEstimator
 from stamp_task.routine import WAYPOINTS_DEG
 from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene

@@ -1,7 +1,8 @@
 """`stamp-calibrate --out DIR`: calibrate the simulated head camera and the hand board, write calibration.json.
 
-The only calibration module that knows the scene: it builds the simulated stamp scene (stamp_task)
-to produce images and poses, hands them to the procedures, and compares with ground truth in metrics.json.
+The simulated calibration run: it builds the stamp scene to produce images and poses, hands them to the
+procedures of `calibration` (which know no scene, so the same procedures serve a real camera), and compares the
+result with ground truth in metrics.json.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from calibration.files import (
 from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
+from olfc.protocol import command_posture
 
 __all__ = ["CalibrateConfig", "main", "run_calibration"]
 
@@ -80,7 +82,6 @@ def _board_in_front(T_world_cam: np.ndarray, target, dist: float, u: float, v: f
 def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
     """Calibrate in simulation; writes calibration.json and metrics.json into `out_dir`, returns the metrics."""
     from olfc.sim import SimArmConfig, SimulatedArm
-    from stamp_task.cli import command_posture
     from stamp_task.kinematics import ArmKinematics
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
     from stamp_task.truth import true_intrinsics, true_T_body_camera, true_T_world_body

@@ -6,7 +6,7 @@
   Joint signs: S-r > 0 abducts (hand to +y), S-p < 0 flexes (hand forward), S-y about the upper-arm
   axis, E-p < 0 flexes the elbow, E-y about the forearm axis.
 
-  Pinocchio loader traps (see STACK_FACTS.md): only the first body under <worldbody> is parsed and
+  Pinocchio loader traps: only the first body under <worldbody> is parsed and
   that body's pos and sites are dropped, so everything hangs below an empty `base` body at the
   origin; one hinge per body; intermediate bodies carry a small <inertial>.
 

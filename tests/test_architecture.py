@@ -1,0 +1,162 @@
+"""The import graph of the project's packages: no cycle, and the one-way rules of docs/ARCHITECTURE.
+
+Imports are read with `ast` (module level and inside functions alike: a lazy import is still a
+dependency), so nothing is imported to check them.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("olfc", "stamp_task", "calibration")
+
+
+def _module_name(path: Path, root: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def project_modules(root: Path = ROOT) -> dict[str, Path]:
+    """Dotted name → file of every module of the project's packages."""
+    return {_module_name(p, root): p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py"))}
+
+
+def _resolve(name: str, modules: dict[str, Path]) -> str | None:
+    """The project module `name` refers to (itself or its longest importable prefix), or None."""
+    while name:
+        if name in modules:
+            return name
+        name = name.rpartition(".")[0]
+    return None
+
+
+def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
+    """Module → the project modules it imports (`from pkg import sub` counts as importing `pkg.sub`)."""
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        is_pkg = path.name == "__init__.py"
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = name.split(".") if is_pkg else name.split(".")[:-1]
+                    anchor = anchor[: len(anchor) - (node.level - 1)]
+                    base = ".".join([*anchor, base] if base else anchor)
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+            else:
+                continue
+            for target in targets:
+                resolved = _resolve(target, modules)
+                if resolved is not None and resolved != name:
+                    deps.add(resolved)
+        graph[name] = deps
+    return graph
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle as a path [a, b, ..., a], or None (depth-first search with colours)."""
+    colour = dict.fromkeys(graph, 0)  # 0 new, 1 on the stack, 2 done
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        colour[node] = 1
+        stack.append(node)
+        for dep in sorted(graph.get(node, ())):
+            if colour.get(dep, 2) == 1:
+                return [*stack[stack.index(dep) :], dep]
+            if colour.get(dep) == 0 and (cycle := visit(dep)):
+                return cycle
+        stack.pop()
+        colour[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if colour[node] == 0 and (cycle := visit(node)):
+            return cycle
+    return None
+
+
+def _imports_from(graph: dict[str, set[str]], source: str, forbidden: str) -> list[str]:
+    return sorted(
+        f"{m} -> {d}"
+        for m, deps in graph.items()
+        if m == source or m.startswith(source + ".")
+        for d in deps
+        if d == forbidden or d.startswith(forbidden + ".")
+    )
+
+
+GRAPH = import_graph(project_modules())
+
+
+def test_the_project_has_no_import_cycle():
+    """No chain of imports between the modules of olfc, stamp_task and calibration comes back to its start."""
+    assert find_cycle(GRAPH) is None, " -> ".join(find_cycle(GRAPH) or [])
+
+
+def test_the_graph_sees_the_packages():
+    """The graph is not empty by accident: it holds the known modules and their known edges."""
+    assert {"olfc.geometric", "olfc.design", "stamp_task.sim_calibration", "calibration.files"} <= set(GRAPH)
+    assert "olfc.design" in GRAPH["olfc.geometric"]
+    assert "olfc.design" in GRAPH["olfc.sim.arm"]
+    assert "calibration.files" in GRAPH["stamp_task.sim_calibration"]
+
+
+def test_calibration_imports_nothing_from_stamp_task():
+    """Calibration procedures know no scene: no calibration module imports stamp_task."""
+    assert _imports_from(GRAPH, "calibration", "stamp_task") == []
+
+
+def test_olfc_imports_neither_application():
+    """olfc is used by stamp_task and calibration, never the other way round."""
+    assert _imports_from(GRAPH, "olfc", "stamp_task") == []
+    assert _imports_from(GRAPH, "olfc", "calibration") == []
+
+
+def test_the_geometric_model_imports_nothing_from_the_simulator():
+    """The designer's model reads the design, not the true body: olfc.geometric imports nothing from olfc.sim."""
+    assert _imports_from(GRAPH, "olfc.geometric", "olfc.sim") == []
+
+
+def test_the_cycle_finder_finds_a_cycle(tmp_path):
+    """The check can fail: two modules importing each other (lazily, as the old CLIs did) form a cycle."""
+    pkg = tmp_path / "olfc"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from olfc.b import g\n")
+    (pkg / "b.py").write_text("from . import a\n")
+    graph = import_graph({_module_name(p, tmp_path): p for p in pkg.rglob("*.py")})
+    assert graph["olfc.b"] == {"olfc.a"}
+    assert find_cycle(graph) in (["olfc.a", "olfc.b", "olfc.a"], ["olfc.b", "olfc.a", "olfc.b"])
+    assert find_cycle({"x": {"y"}, "y": set()}) is None
+
+
+def test_every_data_file_of_the_packages_is_package_data():
+    """Each non-Python file shipped inside a package (the design MJCF) matches a package-data glob of pyproject."""
+    tomllib = pytest.importorskip("tomllib")
+    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    missing = []
+    for pkg in PACKAGES:
+        for path in (ROOT / pkg).rglob("*"):
+            if path.is_dir() or path.suffix in (".py", ".pyc") or "__pycache__" in path.parts:
+                continue
+            owner = ".".join(path.parent.relative_to(ROOT).parts)
+            rel = path.relative_to(path.parent)
+            globs = [(owner, g) for g in package_data.get(owner, [])]
+            # a glob of a parent package may reach into sub-folders ("assets/*.xml")
+            parts = path.parent.relative_to(ROOT).parts
+            for k in range(1, len(parts)):
+                globs += [(".".join(parts[:k]), g) for g in package_data.get(".".join(parts[:k]), [])]
+            if not any(path.relative_to(ROOT / Path(*o.split("."))).match(g) for o, g in globs):
+                missing.append(str(rel if not globs else path.relative_to(ROOT)))
+    assert missing == [], f"not in [tool.setuptools.package-data]: {missing}"
+    assert (ROOT / "olfc" / "design" / "left_arm.xml").exists()
