@@ -220,11 +220,11 @@ PRESS_MODES = ("force", "offset")
 PRESS_HELP = (
     "how the stamp presses once it touches: 'force' asks for the muscle tensions of a downward face force and "
     "rocking moments (the face stays where it touched); 'offset' sends the design-model length change of a pose "
-    "10 mm below the paper, tilted +-3 deg (the earlier press: its model error slides the face) (default %(default)s)"
+    "10 mm below the paper, tilted +-3 deg (the alternative: its model error slides the face) (default %(default)s)"
 )
 PRESS_FORCE_HELP = "face force [N] of the force press, 0-60 (default %(default)s)"
 NEAR_PAPER_MODES = ("placement", "feedback")
-#: `--near-paper feedback`: the routine settings of stop 8 near the paper
+#: `--near-paper feedback`: the routine settings of the joint-space feedback near the paper
 FEEDBACK_NEAR_PAPER = {
     "near_dither": "swing",
     "fine_placement": False,
@@ -235,7 +235,7 @@ FEEDBACK_NEAR_PAPER = {
 NEAR_PAPER_HELP = (
     "the last levels above the paper: 'placement' = the upward dither (every joint, shifted so the face only rises), "
     "task-space steps with a learned gain on the vision face position at the last level, and a dithered hover "
-    "0.5 mm above the paper; 'feedback' = the earlier joint-space feedback with 5 mm horizontal swings and plain "
+    "0.5 mm above the paper; 'feedback' = joint-space feedback with 5 mm horizontal swings and plain "
     "steps from 4 mm onto the paper (default %(default)s)"
 )
 GIMBAL_HELP = (

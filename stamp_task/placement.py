@@ -22,7 +22,7 @@ The secant model needs a repeatable arm: a length command must have one outcome,
 The every-joint dither (`olfc.control.dither`) gives that in free space, but its ±10° swings move the face by
 centimetres, down too. `upward_dither_pattern` keeps the every-joint swings and shifts both half-cycles of joint
 j up by a · (|∂z/∂θ_j| + margin) (first order): the face then only rises from its target while the friction is
-erased, and the last, small cycles end on the target. (Horizontal-only swings of 5 mm, the earlier pattern, did
+erased, and the last, small cycles end on the target. (Horizontal-only swings of 5 mm, the alternative pattern, did
 not free the joints: on the measured runs the arm stood still at the last level for up to 9 commands.) Units: m, rad.
 """
 

@@ -14,7 +14,7 @@ erases the joint-friction history. In the descent it moves every joint, as in th
 `contact_level` above the paper (a dither kept to the null space of ∂z_face/∂θ there made the first 10 mm level
 land 6–35 mm off). From `contact_level` down it is the upward dither (`near_dither="upward"`,
 `stamp_task.placement.upward_dither_pattern`): the same every-joint swings, each shifted up by more than it lowers
-the face, so the face only rises from its target while the friction is erased. (`near_dither="swing"`, the earlier
+the face, so the face only rises from its target while the friction is erased. (`near_dither="swing"`, the alternative
 pattern, swings the face 5 mm horizontally: too little to free the joints, which then stood still for up to 9
 commands at the last level.) At `final_level` the fine placement (`fine_placement`, `stamp_task.placement`) replaces
 the joint-space feedback: task-space steps on the vision-measured face position with a gain matrix learned from
@@ -31,14 +31,13 @@ with the measured face within `stall_margin` of the paper: higher up a stall is 
 tension rise. In contact the feedback stops. The press (`press_mode="force"`, `stamp_task.press`) asks for
 tensions, not a pose: the tensions at contact plus those that make the face push down with `press_force`, then the
 same with a moment of ± `rock_moment` about body x and y through the face centre (rocking), then the force alone;
-each reached by a few tension-servo commands at fixed joint angles. (`press_mode="offset"`, the earlier press, sends
+each reached by a few tension-servo commands at fixed joint angles. (`press_mode="offset"`, the alternative press, sends
 the design-model length change from the IK at the contact height to the IK `press_depth` below the paper, tilted
 ± `rock_deg`: in contact the arm cannot move, and that offset's model error slid the face over the paper.) Then the
 lift: the press force ramped down to zero and on to an upward face force of `lift_force` by the same tension servo
 (`release_steps`, then `lift_ramp` steps; the face leaves the paper before any sideways move), then one feedback
-step per level up to x_ref. (Until stop 9 the press was released by going back to the lengths at contact in one
-command; that slid the face 2–3 mm over the paper on some runs.) Frames: body (torso) frame; SI units
-inside.
+step per level up to x_ref. (Releasing the press by going back to the lengths at contact in one command,
+`release_steps=0`, slid the face 2–3 mm over the paper on some runs.) Frames: body (torso) frame; SI units inside.
 """
 
 from __future__ import annotations

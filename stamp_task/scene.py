@@ -73,12 +73,12 @@ def _quat(rotation: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """Layout of the stamp scene (torso frame, m and deg as named). Defaults: STAMP_NOTES.md.
+    """Layout of the stamp scene (torso frame, m and deg as named). Defaults: docs/stamp_task.md.
 
     Camera: `camera_pos`, `camera_target` [m], vertical field of view `fovy_deg` [deg]; the offscreen
     framebuffer is sized to `width` x `height` [px] (the largest render the model allows).
     Desk: top at `desk_top_z`, front edge at `desk_front_x` [m]; A5 paper centred on `paper_center`. The desk is
-    60 mm higher than STAMP_NOTES' −0.36 m: there the press pose lies at the edge of the vertical-stamp workspace
+    60 mm higher than a desk at −0.36 m: there the press pose lies at the edge of the vertical-stamp workspace
     (5-constraint Jacobian condition number 24 at the paper and 36 10 mm below it, 5.4° of joint motion per 10 mm of
     descent, a 3° tilt one way out of reach), so every model error became a large slide; at −0.30 m the condition
     number is 11–12, 2.7° per 10 mm, and every ±3° tilt is reachable.

@@ -2,7 +2,7 @@
 
 With elongation x = l_path − l_motor [m] (path length along the body minus the motor-side length),
 the tension is f = k1·x + k2·x² [N] for x > 0 and 0 otherwise (the wire goes slack). The default
-constants give 100 N at 5.6 mm and 300 N at 10.2 mm (BODY_NOTES.md). MuJoCo evaluates the same law
+constants give 100 N at 5.6 mm and 300 N at 10.2 mm (docs/body.md). MuJoCo evaluates the same law
 natively as a tendon spring with a dead band [0, l_motor] and stiffness polynomial (k1, k2).
 """
 

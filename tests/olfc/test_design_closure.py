@@ -14,8 +14,8 @@ def _closed(J: np.ndarray) -> bool:
 def test_muscles_close_the_joints_around_the_working_range():
     """At θ_0 and in ≥ 90 % of the start box, no joint motion can slacken every muscle at once.
 
-    Without closure the arm can drift with all wires slack and length control loses a joint (the
-    first design did: S-y was uncontrollable at θ_0).
+    Without closure the arm can drift with all wires slack and length control loses a joint (a
+    design without closure at S-y leaves S-y uncontrollable at θ_0).
     """
     geo = GeometricModel()
     assert _closed(geo.jacobian(np.deg2rad(THETA_0_DEG)))

@@ -14,7 +14,7 @@ def test_tension_is_zero_when_slack_and_positive_when_stretched():
 
 
 def test_elongation_inverts_tension():
-    """elongation(tension(x)) = x for x >= 0; BODY_NOTES values: 100 N at 5.6 mm."""
+    """elongation(tension(x)) = x for x >= 0; the documented values: 100 N at 5.6 mm."""
     law = WireLaw()
     x = np.linspace(0, 0.02, 50)
     np.testing.assert_allclose(law.elongation(law.tension(x)), x, atol=1e-12)
