@@ -1,0 +1,43 @@
+"""The scripts in examples/ run end to end on tiny settings (a few seconds each) and give sane results."""
+
+import runpy
+from pathlib import Path
+
+import numpy as np
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _load(name: str) -> dict:
+    """The example's globals (its `main` not yet called; a flat script runs completely)."""
+    return runpy.run_path(str(EXAMPLES / name))
+
+
+def test_quickstart_runs_one_episode(capsys):
+    """The README's example: one geometric-BFC episode of 5 trials; the feedback lowers the error of trial 0."""
+    g = _load("quickstart.py")
+    error = g["result"].error_deg
+    assert error.shape == (6,) and np.all(np.isfinite(error))
+    assert error[-1] < error[0]
+    assert "error per trial" in capsys.readouterr().out
+
+
+def test_hysteresis_loop_on_a_short_sweep():
+    """Two fast cycles of the E-p sweep show an open loop (the return branch lags the outbound one)."""
+    loop = _load("hysteresis_loop.py")["main"](["--cycles", "2", "--half-period-s", "2", "--command-dt-s", "0.2"])
+    assert loop["loop_width_deg"] > 1.0
+
+
+def test_learned_episode_with_a_tiny_pretraining():
+    """Pretraining, online learning and a frozen evaluation episode run with a tiny network budget."""
+    error = _load("learned_episode.py")["main"](["--samples", "2000", "--epochs", "3", "--learn", "2", "--trials", "2"])
+    assert error.shape == (3,) and np.all(np.isfinite(error))
+
+
+def test_calibrate_and_estimate(tmp_path):
+    """A minimal calibration (10 views, 4 postures) is good enough to estimate joint angles from images."""
+    est = _load("calibrate_and_estimate.py")["main"](
+        ["--out", str(tmp_path), "--views", "10", "--postures", "4", "--estimate-postures", "3"]
+    )
+    assert (tmp_path / "calibration" / "calibration.json").exists()
+    assert est["valid_fraction"] > 0 and est["joint_error_deg_median"] < 5.0
