@@ -1,4 +1,4 @@
-"""The import graph of the project's packages: no cycle, and the one-way rules of docs/ARCHITECTURE.
+"""The import graph of the project's packages: no cycle, and the one-way rules between the packages.
 
 Imports are read with `ast` (module level and inside functions alike: a lazy import is still a
 dependency), so nothing is imported to check them.
