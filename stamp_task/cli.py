@@ -8,7 +8,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -19,6 +18,7 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
+from olfc.experiments.report import write_metrics
 from olfc.protocol import command_posture
 
 __all__ = [
@@ -171,7 +171,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
         "ik_ms_median": stat(np.array(ik_ms), np.median),
         "frames": rows,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_metrics(out_dir, metrics)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
@@ -594,7 +594,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         },
         "runtime_s": time.perf_counter() - t_start,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    write_metrics(out_dir, metrics)
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for name, run in (("before learning", before), ("after learning", after)):
@@ -636,14 +636,6 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     fig.savefig(out_dir / "imprint_map.png", dpi=100)
     plt.close(fig)
     return metrics
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.floating | np.integer | np.bool_):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
 def task_main(argv: list[str] | None = None) -> int:

@@ -12,7 +12,6 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from calibration.files import (
 from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
+from olfc.experiments.report import write_metrics
 from olfc.protocol import command_posture
 
 __all__ = ["CalibrateConfig", "main", "run_calibration"]
@@ -214,7 +214,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
         },
         "wall_s": time.perf_counter() - t0,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_metrics(out_dir, metrics)
     camera.close()
     return metrics
 

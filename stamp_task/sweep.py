@@ -15,7 +15,6 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
+from olfc.experiments.report import write_metrics
 
 __all__ = ["curve_summary", "summarise_run", "sweep_main"]
 
@@ -206,7 +206,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
         "runtime_s": time.perf_counter() - t0,
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+    write_metrics(args.out, summary)
     _plot(rows, args.out / "sweep.png", learning=not args.no_learning)
     med = summary["median"]
     print(

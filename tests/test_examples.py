@@ -1,5 +1,6 @@
 """The scripts in examples/ run end to end on tiny settings (a few seconds each) and give sane results."""
 
+import json
 import runpy
 from pathlib import Path
 
@@ -41,3 +42,10 @@ def test_calibrate_and_estimate(tmp_path):
     )
     assert (tmp_path / "calibration" / "calibration.json").exists()
     assert est["valid_fraction"] > 0 and est["joint_error_deg_median"] < 5.0
+    for tool in ("calibration", "estimate"):  # both tools write strict JSON with the run's provenance
+        saved = json.loads((tmp_path / tool / "metrics.json").read_text(), parse_constant=_refuse)
+        assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
+
+
+def _refuse(name):
+    raise ValueError(f"not strict JSON: {name}")

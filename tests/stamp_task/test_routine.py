@@ -327,6 +327,7 @@ def test_short_end_to_end(tmp_path):
     )
     m = run_task(cfg, tmp_path / "run", progress=False)
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
     for key in ("before", "after"):
         curve = saved[key]["position_error_mm"]
         assert 1 <= len(curve) <= cfg.approach_steps + 1
