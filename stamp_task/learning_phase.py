@@ -4,7 +4,7 @@
 guard) to a random start 40–60 mm from x_ref, then Type B steps toward a random near-stamp target
 (x_ref + `target_offset` ± `target_box` [m], stamp axis vertical) with the learner on. The default box is centred
 25 mm below x_ref, so the goals lie 5–45 mm above the paper: the network learns the body where the descent works,
-not only around x_ref (see the README for what that changed). θ_cur comes from the same source as
+not only around x_ref (docs/design_decisions.md). θ_cur comes from the same source as
 the routine (vision θ_est or joint sensors); a step without a valid estimate issues no command and
 is not learned. Units m, rad.
 """

@@ -120,7 +120,7 @@ class RoutineConfig:
     reachability); rock_cycles;
     c_length: guard clip in free space; relief_tension / relief_step: co-contraction relief;
     slack_tension / slack_step: slack take-up of the guard in free space (None = off, the default: it made the
-    before runs worse, see the README; `SafetyGuard`);
+    before runs worse, see docs/design_decisions.md; `SafetyGuard`);
     outer_gain: gain of the Cartesian target correction; outer_max: its largest total shift;
     outer_joint_gate: correct only when ‖θ_ref − θ_cur‖ is below this [rad]; max_holds: consecutive
     frames without a valid estimate before the routine aborts; recover_rejected / recover_hidden: consecutive

@@ -5,7 +5,7 @@ times (E-p with A = −90°, then S-r with A = 60°). The target posture becomes
 length model and is streamed to the body every `command_dt_s`. Length models: 'geometric' (design
 lengths + zero-posture offset, the default) or 'jmm' (the paper's choice: the JMM h(θ, 30 N)
 trained on the body's own sensor data; its sensor data cover the start box of the protocol, so the
-sweeps partly extrapolate and the E-p loop grows, see the README). The loop width is the widest gap
+sweeps partly extrapolate, see docs/experiments.md). The loop width is the widest gap
 between the outbound and return branches at equal θ_ref over cycles 2..N (cycle 1 starts from a
 different friction state and is reported separately); the cycle spread is the largest deviation
 between cycles 2..N.
