@@ -136,3 +136,12 @@ def test_the_history_check_can_fail():
     for phrase in ("measured in Stop " + "9", "what " + "this" + " version changed", "until" + " stop " + "8"):
         assert HISTORY.search(phrase)
     assert not HISTORY.search("the routine stops at 3 mm")
+
+
+def test_the_readme_lists_every_command_line_tool():
+    """Each console script of pyproject.toml has a row in the README's table of command-line tools."""
+    tomllib = pytest.importorskip("tomllib")
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    table = README.read_text().split("## Command-line tools", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in table.splitlines() if line.startswith("| `")]
+    assert sorted(scripts) == sorted(row.split("`")[1].split()[0] for row in rows)
