@@ -8,7 +8,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -19,11 +18,12 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
+from olfc.experiments.report import write_metrics
+from olfc.protocol import command_posture
 
 __all__ = [
     "EstimateConfig",
     "TaskConfig",
-    "command_posture",
     "estimate_main",
     "run_estimation",
     "run_task",
@@ -34,24 +34,13 @@ __all__ = [
 POSTURE_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
 
 
-def command_posture(arm, geo, theta: np.ndarray, slack_m: float = 0.008):
-    """Command `geo.motor_lengths(theta)`; if a muscle hits its tension limit (the design model underestimates
-    wrapped paths), retry once with every muscle `slack_m` [m] longer. Returns the body state."""
-    from olfc.errors import TensionLimitError
-
-    try:
-        return arm.command(geo.motor_lengths(theta))
-    except TensionLimitError:
-        return arm.command(geo.motor_lengths(theta) + slack_m)
-
-
 def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None):
     """The calibration of `calibration_file`, or a fresh one calibrated into `out_dir/calibration/`; the render
     size of `config` (width, height [px]) must match it. Returns (calibration, its file)."""
     from calibration.files import load_calibration
 
     if calibration_file is None:
-        from calibration.cli import CalibrateConfig, run_calibration
+        from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
         run_calibration(
             CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
@@ -182,7 +171,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
         "ik_ms_median": stat(np.array(ik_ms), np.median),
         "frames": rows,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_metrics(out_dir, metrics)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
@@ -231,11 +220,11 @@ PRESS_MODES = ("force", "offset")
 PRESS_HELP = (
     "how the stamp presses once it touches: 'force' asks for the muscle tensions of a downward face force and "
     "rocking moments (the face stays where it touched); 'offset' sends the design-model length change of a pose "
-    "10 mm below the paper, tilted +-3 deg (the earlier press: its model error slides the face) (default %(default)s)"
+    "10 mm below the paper, tilted +-3 deg (the alternative: its model error slides the face) (default %(default)s)"
 )
 PRESS_FORCE_HELP = "face force [N] of the force press, 0-60 (default %(default)s)"
 NEAR_PAPER_MODES = ("placement", "feedback")
-#: `--near-paper feedback`: the routine settings of stop 8 near the paper
+#: `--near-paper feedback`: the routine settings of the joint-space feedback near the paper
 FEEDBACK_NEAR_PAPER = {
     "near_dither": "swing",
     "fine_placement": False,
@@ -246,7 +235,7 @@ FEEDBACK_NEAR_PAPER = {
 NEAR_PAPER_HELP = (
     "the last levels above the paper: 'placement' = the upward dither (every joint, shifted so the face only rises), "
     "task-space steps with a learned gain on the vision face position at the last level, and a dithered hover "
-    "0.5 mm above the paper; 'feedback' = the earlier joint-space feedback with 5 mm horizontal swings and plain "
+    "0.5 mm above the paper; 'feedback' = joint-space feedback with 5 mm horizontal swings and plain "
     "steps from 4 mm onto the paper (default %(default)s)"
 )
 GIMBAL_HELP = (
@@ -604,7 +593,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         },
         "runtime_s": time.perf_counter() - t_start,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    write_metrics(out_dir, metrics)
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for name, run in (("before learning", before), ("after learning", after)):
@@ -646,14 +635,6 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     fig.savefig(out_dir / "imprint_map.png", dpi=100)
     plt.close(fig)
     return metrics
-
-
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.floating | np.integer | np.bool_):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
 def task_main(argv: list[str] | None = None) -> int:
