@@ -88,8 +88,8 @@ class OnlineLearner:
     def build_batch(self) -> TransitionBatch:
         """N_data stored + N_limit (θ, θ, 0) + N_const network-generated samples."""
         c = self.config
-        stored = self.store.batch()
-        data = stored.take(self.rng.choice(len(stored), size=min(c.n_data, len(stored)), replace=False))
+        n = len(self.store)
+        data = self.store.take(self.rng.choice(n, size=min(c.n_data, n), replace=False))  # O(N_data)
         pick = self.rng.integers(0, len(self.pool), size=c.n_limit + c.n_const)
         lim = self.pool.take(pick[: c.n_limit])
         limit = TransitionBatch(lim.theta, lim.theta.copy(), np.zeros_like(lim.delta_length), lim.tension)

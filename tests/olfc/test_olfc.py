@@ -8,7 +8,7 @@ from olfc.control.losses import loss_value
 from olfc.control.type_b import TypeBController
 from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions
-from olfc.learning.store import TransitionStore
+from olfc.learning.store import StoreWarning, TransitionStore
 from olfc.networks.transition import TransitionBatch, TypeANetwork, TypeBNetwork, load_transition_network
 
 THETA = np.deg2rad([20.0, -20.0, 20.0, -50.0, 20.0])
@@ -142,7 +142,8 @@ def test_store_round_trip_and_resume_after_interrupt(tmp_path, rng):
         store.add(*s)
     with open(path, "a") as fh:  # a write interrupted mid-line by a kill
         fh.write('{"theta": [0.1, 0.2')
-    resumed = TransitionStore(0.1, path)
+    with pytest.warns(StoreWarning, match="cut-off last line"):
+        resumed = TransitionStore(0.1, path)
     assert len(resumed) == 7 and resumed.dropped_lines == 1
     np.testing.assert_allclose(resumed.batch().delta_length, np.array([s[2] for s in samples]))
     np.testing.assert_allclose(resumed.batch().tension, store.batch().tension)

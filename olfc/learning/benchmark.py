@@ -1,0 +1,66 @@
+"""Online-update cost against the store size: `python -m olfc.learning.benchmark [SIZES ...]`.
+
+For each store size N the store is filled with N random transitions (rad, m, N), then the median
+wall time of `OnlineLearner.update` (one batch of N_data + N_limit + N_const samples, N_epoch Adam
+steps) is measured over `--calls` updates. An untrained Type B network on a small geometric pool
+is enough: the cost of an update does not depend on what the network has learned. Prints one line
+per size and the ratio of the largest to the smallest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+import torch
+
+from olfc.geometric import GeometricModel
+from olfc.learning.online import OnlineConfig, OnlineLearner
+from olfc.learning.pretraining import PretrainConfig, geometric_transitions
+from olfc.networks.transition import TypeBNetwork
+
+__all__ = ["main", "update_time_ms"]
+
+
+def update_time_ms(n_store: int, calls: int = 200, seed: int = 0) -> float:
+    """Median time of one online update [ms] with `n_store` samples in an in-memory store."""
+    rng = np.random.default_rng(seed)
+    pool = geometric_transitions(GeometricModel(), 300, PretrainConfig(), seed=seed)
+    torch.manual_seed(seed)
+    net = TypeBNetwork.create()
+    x, y = net.inputs_targets(pool)
+    net.mlp.set_scaling(x, y)
+    learner = OnlineLearner(net, pool, OnlineConfig(), rng=seed)
+    for _ in range(n_store):
+        learner.store.add(rng.normal(0, 0.3, 5), rng.normal(0, 0.3, 5), rng.normal(0, 0.01, 10), rng.uniform(0, 50, 10))
+    for _ in range(10):  # warm-up
+        learner.update()
+    times = []
+    for _ in range(calls):
+        t = time.perf_counter()
+        learner.update()
+        times.append((time.perf_counter() - t) * 1e3)
+    return float(np.median(times))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m olfc.learning.benchmark", description=__doc__.splitlines()[0])
+    parser.add_argument("sizes", nargs="*", type=int, default=[300, 20000], help="store sizes (default: 300 20000)")
+    parser.add_argument("--calls", type=int, default=200, help="updates timed per size (default: 200)")
+    args = parser.parse_args(argv)
+    if not args.sizes or min(args.sizes) < 1 or args.calls < 1:
+        print("benchmark: error: sizes and --calls must be >= 1", file=sys.stderr)
+        return 2
+    torch.set_num_threads(1)
+    results = {n: update_time_ms(n, args.calls) for n in args.sizes}
+    for n, ms in results.items():
+        print(f"store {n:>7d} samples: online update {ms:.2f} ms (median of {args.calls})")
+    lo, hi = min(results), max(results)
+    print(f"ratio {hi} / {lo} samples: {results[hi] / results[lo]:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
