@@ -7,8 +7,11 @@ the expected form and, where there are any, the valid choices.
 from __future__ import annotations
 
 __all__ = [
+    "BodyHealthError",
     "ConfigError",
     "InvalidCommandError",
+    "InvalidInputError",
+    "InvalidTargetError",
     "OlfcError",
     "TensionLimitError",
 ]
@@ -24,6 +27,18 @@ class ConfigError(OlfcError, ValueError):
 
 class InvalidCommandError(OlfcError, ValueError):
     """A body command was rejected before anything moved (NaN/inf, wrong shape, out of range)."""
+
+
+class InvalidInputError(OlfcError, ValueError):
+    """An argument has the wrong type or shape, or holds NaN/inf."""
+
+
+class InvalidTargetError(ConfigError):
+    """A target posture θ_ref is not a finite (5,) vector inside the joint limits."""
+
+
+class BodyHealthError(OlfcError):
+    """The body stopped behaving like a healthy body (a muscle does not respond, a joint does not follow)."""
 
 
 class TensionLimitError(OlfcError):

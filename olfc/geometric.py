@@ -17,15 +17,38 @@ import numpy as np
 import pinocchio as pin
 
 from olfc.body import JOINT_NAMES, MUSCLE_NAMES
-from olfc.errors import OlfcError
+from olfc.errors import InvalidInputError, OlfcError
 from olfc.sim.arm import DESIGN_MJCF
 
 __all__ = ["GeometricModel", "muscle_routes"]
 
 
+def _postures(theta, name: str = "theta") -> np.ndarray:
+    """θ [rad] as a float (5,) or (N, 5) array; `InvalidInputError` for another shape or NaN/inf."""
+    try:
+        theta = np.asarray(theta, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be joint angles in rad, got {theta!r}") from exc
+    if theta.ndim not in (1, 2) or theta.shape[-1] != len(JOINT_NAMES) or theta.size == 0:
+        raise InvalidInputError(f"{name} must have shape (5,) or (N, 5) [rad], got {theta.shape}")
+    if not np.all(np.isfinite(theta)):
+        raise InvalidInputError(f"{name} holds NaN/inf: {theta}")
+    return theta
+
+
+def _load_design(design: Path) -> mujoco.MjModel:
+    design = Path(design)
+    if not design.is_file():
+        raise OlfcError(f"design MJCF {design} does not exist")
+    try:
+        return mujoco.MjModel.from_xml_path(str(design))
+    except (ValueError, OSError) as exc:
+        raise OlfcError(f"design MJCF {design} cannot be loaded: {str(exc).splitlines()[0]}") from exc
+
+
 def muscle_routes(design: Path = DESIGN_MJCF) -> dict[str, list[str]]:
     """Site names of each muscle's route in the design MJCF, origin first (wrap geoms dropped)."""
-    model = mujoco.MjModel.from_xml_path(str(design))
+    model = _load_design(design)
     routes: dict[str, list[str]] = {}
     for name in MUSCLE_NAMES:
         t = model.tendon(name).id
@@ -49,7 +72,11 @@ class GeometricModel:
 
     def __init__(self, design: Path = DESIGN_MJCF, offset: np.ndarray | None = None) -> None:
         self.design = Path(design)
-        self.model = pin.buildModelFromMJCF(str(self.design))
+        _load_design(self.design)
+        try:
+            self.model = pin.buildModelFromMJCF(str(self.design))
+        except (ValueError, RuntimeError, OSError) as exc:
+            raise OlfcError(f"design MJCF {self.design} cannot be read by Pinocchio: {exc}") from exc
         names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
         if names != JOINT_NAMES:
             raise OlfcError(f"design joints {names} do not match {JOINT_NAMES} (one hinge per body?)")
@@ -67,6 +94,8 @@ class GeometricModel:
             ]
         )
         self.offset = np.zeros(len(MUSCLE_NAMES)) if offset is None else np.asarray(offset, float)
+        if self.offset.shape != (len(MUSCLE_NAMES),) or not np.all(np.isfinite(self.offset)):
+            raise InvalidInputError(f"offset must be 10 finite lengths [m], got {offset!r}")
         self._chain = _SerialChain.from_pinocchio(self.model, self._frame_ids)
 
     def __repr__(self) -> str:
@@ -74,17 +103,25 @@ class GeometricModel:
 
     def with_zero_offset(self, zero_posture_lengths: np.ndarray) -> GeometricModel:
         """Copy whose offset maps h_geo(0) onto the body's zero-posture motor lengths [m]."""
-        offset = np.asarray(zero_posture_lengths, float) - self.lengths(np.zeros(5))
+        try:
+            offset = np.asarray(zero_posture_lengths, float) - self.lengths(np.zeros(5))
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"zero_posture_lengths must be 10 lengths [m], got {zero_posture_lengths!r}"
+            ) from exc
         return GeometricModel(self.design, offset)
 
     def site_positions(self, theta: np.ndarray) -> np.ndarray:
         """Muscle site positions in the torso frame [m], (n_sites, 3), at one posture (5,)."""
-        pin.framesForwardKinematics(self.model, self.data, np.asarray(theta, float))
+        theta = _postures(theta)
+        if theta.ndim != 1:
+            raise InvalidInputError(f"theta must have shape (5,) [rad] here, got {theta.shape}")
+        pin.framesForwardKinematics(self.model, self.data, theta)
         return np.array([self.data.oMf[f].translation for f in self._frame_ids])
 
     def lengths(self, theta: np.ndarray) -> np.ndarray:
         """h_geo(θ) [m]: (5,) → (10,) or batched (N, 5) → (N, 10) (vectorised forward kinematics)."""
-        theta = np.asarray(theta, dtype=float)
+        theta = _postures(theta)
         batch = np.atleast_2d(theta)
         if batch.shape[0] < 4:  # NumPy overhead dominates tiny batches: Pinocchio is faster there
             out = np.array([self.lengths_pinocchio(q) for q in batch])
@@ -113,7 +150,7 @@ class GeometricModel:
 
         Vectorised: ∂p_site/∂θ_j = a_j × (p_site − p_j) for every hinge j on the site's chain.
         """
-        theta = np.asarray(theta, dtype=float)
+        theta = _postures(theta)
         batch = np.atleast_2d(theta)
         if batch.shape[0] < 16:  # NumPy overhead dominates small batches: Pinocchio is faster there
             return self.jacobian_pinocchio(theta)
@@ -128,7 +165,7 @@ class GeometricModel:
 
     def jacobian_pinocchio(self, theta: np.ndarray) -> np.ndarray:
         """∂h_geo/∂θ through Pinocchio's frame Jacobians, (5,) or (N, 5) (reference for tests)."""
-        theta = np.asarray(theta, dtype=float)
+        theta = _postures(theta)
         batch = np.atleast_2d(theta)
         out = np.zeros((batch.shape[0], len(MUSCLE_NAMES), len(JOINT_NAMES)))
         for i, q in enumerate(batch):

@@ -19,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES, BodyState, MusculoskeletalBody
-from olfc.control.base import FeedbackController
+from olfc.control.base import FeedbackController, check_theta_ref
 from olfc.control.safety import SafetyGuard
 from olfc.errors import ConfigError, OlfcError, TensionLimitError
 
@@ -190,6 +190,8 @@ def run_episode(
     `feedforward(θ) -> l_ref` gives the N_trial = 0 move (None: trial 0 is the start itself);
     `start_feedforward` reaches the start posture (default: `feedforward`).
     """
+    theta_ref = check_theta_ref(theta_ref, body.joint_limits)
+    start = check_theta_ref(start, body.joint_limits, "start")
     guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
     controller.reset()
     reach = start_feedforward or feedforward
@@ -214,7 +216,8 @@ def run_episode(
             records.append(records[-1])
             continue
         theta_before, tension_before = _theta(state), state.tension
-        outcome = guard.execute(body, state, controller.delta_length(state, theta_ref), config.command_duration_s)
+        delta = controller.delta_length(state, theta_ref)
+        outcome = guard.execute(body, state, delta, config.command_duration_s, theta_ref=theta_ref)
         state = outcome.state
         peak = max(peak, float(state.tension.max()))
         if outcome.stopped:

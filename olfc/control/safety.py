@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from olfc.body import BodyState, MusculoskeletalBody
+from olfc.control.base import check_theta_ref
 from olfc.errors import OlfcError, TensionLimitError
 
 __all__ = ["GuardedOutcome", "SafetyGuard", "UnsafeCommandError"]
@@ -125,9 +126,15 @@ class SafetyGuard:
         delta: np.ndarray,
         duration: float = 3.0,
         slack_take_up: bool = True,
+        theta_ref: np.ndarray | None = None,
     ) -> GuardedOutcome:
         """Send l_ref = state.length_ref + clip(Δl) to `body` (with the slack take-up unless `slack_take_up` is
-        False, e.g. for fixed press offsets); never raises on over-tension."""
+        False, e.g. for fixed press offsets); never raises on over-tension.
+
+        With `theta_ref` [rad], (5,), the target the Δl aims at is checked against `body.joint_limits` first
+        (`InvalidTargetError`, nothing sent)."""
+        if theta_ref is not None:
+            check_theta_ref(theta_ref, body.joint_limits)
         delta, clipped = self.clip(delta)
         if slack_take_up:
             delta, _ = self.take_up(delta, state.tension)

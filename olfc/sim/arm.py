@@ -32,6 +32,9 @@ __all__ = ["DESIGN_MJCF", "SimArmConfig", "SimulatedArm"]
 #: Path of the design (nominal) MJCF shipped as package data.
 DESIGN_MJCF: Path = Path(str(resources.files("olfc.sim") / "assets" / "left_arm.xml"))
 
+#: Longest accepted command ramp [s]; a longer duration is rejected (it would run for hours).
+MAX_COMMAND_DURATION_S = 600.0
+
 _HAND_BODY = "hand"
 _ELBOW_BODY = "elbow_pitch_link"
 _TORSO_ROOT = "base"
@@ -93,6 +96,15 @@ class SimArmConfig:
     torso_bend_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        if isinstance(self.body_seed, bool) or not isinstance(self.body_seed, (int, np.integer)) or self.body_seed < 0:
+            raise ConfigError(f"body_seed must be an integer >= 0, got {self.body_seed!r}")
+        if not isinstance(self.wire, WireLaw):
+            raise ConfigError(f"wire must be a WireLaw, got {self.wire!r}")
+        numbers = [f.name for f in dataclasses.fields(self) if f.type in (float, "float")]
+        for name in numbers:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
+                raise ConfigError(f"{name} must be a finite number, got {value!r}")
         for name in (
             "site_error_mm",
             "link_error_mm",
@@ -100,15 +112,29 @@ class SimArmConfig:
             "theta_resolution_deg",
             "tension_noise_N",
             "payload_kg",
+            "zero_tension_N",
+            "slack_threshold_N",
+            "takeup_tension_N",
         ):
             if getattr(self, name) < 0:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("tension_limit_N", "timestep_s", "control_dt_s", "settle_max_s"):
+        for name in ("tension_limit_N", "timestep_s", "control_dt_s", "settle_max_s", "settle_velocity_rad_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not -90.0 <= self.torso_bend_deg <= 90.0:
+            raise ConfigError(f"torso_bend_deg must be in [-90, 90] deg, got {self.torso_bend_deg}")
+        if self.zero_tension_N >= self.tension_limit_N:
+            raise ConfigError(f"zero_tension_N ({self.zero_tension_N} N) must be below tension_limit_N")
         for name in ("joint_friction_Nm", "joint_damping", "joint_armature"):
-            if len(getattr(self, name)) != len(JOINT_NAMES):
-                raise ConfigError(f"{name} needs {len(JOINT_NAMES)} values (one per joint)")
+            values = getattr(self, name)
+            try:
+                arr = np.asarray(values, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"{name} must be {len(JOINT_NAMES)} numbers, got {values!r}") from exc
+            if arr.shape != (len(JOINT_NAMES),):
+                raise ConfigError(f"{name} needs {len(JOINT_NAMES)} values (one per joint), got {values!r}")
+            if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
+                raise ConfigError(f"{name} must be finite and >= 0 for every joint, got {values!r}")
         if self.control_dt_s < self.timestep_s:
             raise ConfigError("control_dt_s must be >= timestep_s")
 
@@ -336,8 +362,14 @@ class SimulatedArm:
         if bad.any():
             names = [MUSCLE_NAMES[i] for i in np.flatnonzero(bad)]
             raise InvalidCommandError(f"length_ref is NaN/inf for muscles {names}")
-        if not (np.isfinite(duration) and duration > 0):
-            raise InvalidCommandError(f"duration must be a positive number of seconds, got {duration}")
+        try:
+            ok = 0 < float(duration) <= MAX_COMMAND_DURATION_S and not isinstance(duration, bool)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InvalidCommandError(
+                f"duration must be a number of seconds in (0, {MAX_COMMAND_DURATION_S:.0f}], got {duration!r}"
+            )
         lo, hi = self._length_range[:, 0], self._length_range[:, 1]
         out = (target < lo) | (target > hi)
         if out.any():

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from olfc.errors import ConfigError
+
 __all__ = ["WireLaw"]
 
 
@@ -26,6 +28,14 @@ class WireLaw:
 
     k1: float = 4000.0
     k2: float = 2.5e6
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
+                raise ConfigError(f"WireLaw.{name} must be a finite number, got {value!r}")
+        if not (self.k1 >= 0 and self.k2 > 0):
+            raise ConfigError(f"WireLaw needs k1 >= 0 N/m and k2 > 0 N/m², got k1={self.k1}, k2={self.k2}")
 
     def tension(self, elongation: np.ndarray) -> np.ndarray:
         """Tension [N] from elongation [m] (any shape); zero where the wire is slack (x ≤ 0)."""

@@ -27,7 +27,8 @@ def test_bfc_is_antisymmetric_at_fixed_tension(which, geo, small_jmm, rng):
     """Δl(θ1 → θ2) = −Δl(θ2 → θ1) when the tension is the same."""
     ctrl = BasicFeedback(small_jmm) if which == "bfc" else GeometricFeedback(geo)
     for _ in range(5):
-        t1, t2 = np.deg2rad(rng.uniform(-30, 30, 5)), np.deg2rad(rng.uniform(-30, 30, 5))
+        inside = np.array([15.0, 0.0, 0.0, -40.0, 0.0])  # ±30° around a posture inside the joint limits
+        t1, t2 = np.deg2rad(rng.uniform(-30, 30, 5) + inside), np.deg2rad(rng.uniform(-30, 30, 5) + inside)
         f = rng.uniform(10, 100, 10)
         np.testing.assert_allclose(
             ctrl.delta_length(_state(t1, f), t2), -ctrl.delta_length(_state(t2, f), t1), atol=1e-7
