@@ -17,6 +17,7 @@ import torch
 
 from olfc.body import JOINT_LIMITS_DEG
 from olfc.geometric import GeometricModel
+from olfc.networks.checkpoint import load_cached
 from olfc.networks.mlp import fit
 from olfc.networks.transition import (
     TransitionBatch,
@@ -103,8 +104,9 @@ def pretrained_network(
         design = hashlib.sha256(geo.design.read_bytes()).hexdigest()
         tag = repr((variant, asdict(config), seed, design, torch.get_num_threads(), "seeded-init"))
         cache = Path(cache_dir) / f"pretrained_{variant}_{hashlib.sha256(tag.encode()).hexdigest()[:12]}.pt"
-        if cache.is_file():
-            return load_transition_network(cache, net.kind, config.online_lr)
+        cached = load_cached(cache, lambda p: load_transition_network(p, net.kind, config.online_lr))
+        if cached is not None:
+            return cached
     data = geometric_transitions(geo, config.samples, config, seed)
     x, y = net.inputs_targets(data)
     net.mlp.set_scaling(x, y)

@@ -20,7 +20,7 @@ import torch
 from olfc.body import JOINT_LIMITS_DEG
 from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
-from olfc.networks.checkpoint import load_network, save_network
+from olfc.networks.checkpoint import load_cached, load_network, save_network
 from olfc.networks.mlp import ScaledMLP, fit
 from olfc.sim.muscle import WireLaw
 
@@ -100,8 +100,8 @@ class JointMuscleMap:
             tag += _stable_hash(geo.design.read_text())  # a changed design invalidates the cache
             tag += f"-threads{torch.get_num_threads()}"  # fits with other thread counts differ in the last bits
             cache = Path(cache_dir) / f"jmm_geometric_{_stable_hash(tag)}.pt"
-            if cache.is_file():
-                jmm = cls.load(cache)
+            jmm = load_cached(cache, cls.load)
+            if jmm is not None:
                 jmm._add_offset(geo.offset)
                 return jmm
         theta, f, length = geometric_dataset(geo, config, wire, config.geometric_samples, seed)

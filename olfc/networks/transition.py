@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from olfc.errors import OlfcError
-from olfc.networks.checkpoint import load_network, save_network
+from olfc.networks.checkpoint import CheckpointError, load_network, save_network
 from olfc.networks.mlp import ScaledMLP
 
 __all__ = ["CONTEXTS", "TransitionBatch", "TransitionNetwork", "TypeANetwork", "TypeBNetwork", "network_from_kind"]
@@ -147,6 +147,12 @@ class TypeBNetwork(TransitionNetwork):
     def __init__(self, mlp: ScaledMLP, lr: float = 3e-3, context: str = "none", residual: bool = False) -> None:
         if context not in CONTEXTS:
             raise OlfcError(f"Type B context must be one of {CONTEXTS}, got {context!r}")
+        n_in = 15 + (10 if context != "none" else 0)
+        if (mlp.n_in, mlp.n_out) != (n_in, 5):
+            raise OlfcError(
+                f"a Type B network with context {context!r} needs {n_in} inputs and 5 outputs, "
+                f"the MLP has {mlp.n_in} and {mlp.n_out}"
+            )
         super().__init__(mlp, lr)
         self.context = context
         self.residual = residual
@@ -185,14 +191,26 @@ class TypeBNetwork(TransitionNetwork):
 
 def network_from_kind(kind: str, meta_extra: dict, mlp: ScaledMLP, lr: float) -> TransitionNetwork:
     """Rebuild a network of `kind` ("A" | "B") from a loaded MLP and its checkpoint extras."""
+    if not isinstance(meta_extra, dict):
+        raise OlfcError(f"network extras must be a dict, got {meta_extra!r}")
     if kind == "A":
+        if (mlp.n_in, mlp.n_out) != (10, 10):
+            raise OlfcError(f"a Type A network needs 10 inputs and 10 outputs, the MLP has {mlp.n_in} and {mlp.n_out}")
         return TypeANetwork(mlp, lr)
     if kind == "B":
-        return TypeBNetwork(mlp, lr, meta_extra.get("context", "none"), bool(meta_extra.get("residual", False)))
+        residual = meta_extra.get("residual", False)
+        if not isinstance(residual, bool):
+            raise OlfcError(f"Type B 'residual' must be true or false, got {residual!r}")
+        return TypeBNetwork(mlp, lr, meta_extra.get("context", "none"), residual)
     raise OlfcError(f"unknown transition network kind {kind!r}; choose 'A' or 'B'")
 
 
 def load_transition_network(path: Path, kind: str, lr: float = 3e-3) -> TransitionNetwork:
     """Load a checkpoint saved by `TransitionNetwork.save` (validated, see `load_network`)."""
     mlp, meta = load_network(path, kind)
-    return network_from_kind(kind, meta.get("extra", {}), mlp, lr)
+    try:
+        return network_from_kind(kind, meta["extra"], mlp, lr)
+    except CheckpointError:
+        raise
+    except OlfcError as exc:
+        raise CheckpointError(f"checkpoint {Path(path).with_suffix('.json')}: {exc}") from exc
