@@ -362,11 +362,8 @@ class SimulatedArm:
         if bad.any():
             names = [MUSCLE_NAMES[i] for i in np.flatnonzero(bad)]
             raise InvalidCommandError(f"length_ref is NaN/inf for muscles {names}")
-        try:
-            ok = 0 < float(duration) <= MAX_COMMAND_DURATION_S and not isinstance(duration, bool)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
+        numeric = isinstance(duration, (int, float, np.number)) and not isinstance(duration, bool)
+        if not (numeric and 0 < duration <= MAX_COMMAND_DURATION_S):
             raise InvalidCommandError(
                 f"duration must be a number of seconds in (0, {MAX_COMMAND_DURATION_S:.0f}], got {duration!r}"
             )
