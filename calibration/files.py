@@ -158,11 +158,15 @@ def load_calibration(path: Path | str) -> Calibration:
     """Read and validate a calibration file; `CalibrationError` names the bad field."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise CalibrationError(f"cannot read calibration file {str(p)!r}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise CalibrationError(f"calibration file {str(p)!r} is not UTF-8 text (byte {exc.start})") from exc
     try:
         data = json.loads(text)
+    except RecursionError as exc:
+        raise CalibrationError(f"calibration file {str(p)!r} is nested too deeply to be a calibration") from exc
     except json.JSONDecodeError as exc:
         raise CalibrationError(
             f"calibration file {str(p)!r} is not valid JSON: {exc.msg} at line {exc.lineno}"
@@ -237,6 +241,9 @@ def calibration_from_dict(data: object) -> Calibration:
         cy=_number(_get(cam, "cy", "camera"), "camera.cy"),
         distortion=tuple(_array(_get(cam, "distortion", "camera"), "camera.distortion", (5,)).tolist()),
     )
+    for name, value, size in (("cx", camera.cx, camera.width), ("cy", camera.cy, camera.height)):
+        if not 0.0 <= value <= size:
+            raise CalibrationError(f"field 'camera.{name}' must lie in the image, [0, {size}] px, got {value!r}")
     T_body_camera = _transform(_get(data, "T_body_camera", ""), "T_body_camera")
     mk = _get(data, "markers", "")
     dictionary = _get(mk, "dictionary", "markers")
@@ -247,6 +254,8 @@ def calibration_from_dict(data: object) -> Calibration:
     if not isinstance(ids, list) or len(ids) == 0:
         raise CalibrationError(f"field 'markers.hand_board.ids' must be a non-empty list of integers, got {ids!r}")
     ids_t = tuple(_integer(i, "markers.hand_board.ids") for i in ids)
+    if min(ids_t) < 0:
+        raise CalibrationError(f"field 'markers.hand_board.ids' must be >= 0, got {list(ids_t)}")
     if len(set(ids_t)) != len(ids_t):
         raise CalibrationError(f"field 'markers.hand_board.ids' has duplicates: {list(ids_t)}")
     centers = _array(_get(hb, "centers", "markers.hand_board"), "markers.hand_board.centers", (len(ids_t), 2))
@@ -261,6 +270,11 @@ def calibration_from_dict(data: object) -> Calibration:
         desk_marker_size=_number(_get(mk, "desk_marker_size", "markers"), "markers.desk_marker_size", True),
         hand_board=board,
     )
+    if markers.desk_marker_id < 0 or markers.desk_marker_id in ids_t:
+        raise CalibrationError(
+            f"field 'markers.desk_marker_id' must be >= 0 and differ from the hand-board ids {list(ids_t)}, "
+            f"got {markers.desk_marker_id}"
+        )
     T_hand_board = _transform(_get(data, "T_hand_board", ""), "T_hand_board")
     info = data.get("info", {}) if isinstance(data, dict) else {}
     return Calibration(camera, T_body_camera, markers, T_hand_board, info if isinstance(info, dict) else {})

@@ -76,6 +76,11 @@ _ROT = [[1, 0, 0, 0], [0, 1, 0.1, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
         ("markers.hand_board.ids", [1, 1, 2, 3], "duplicates"),
         ("markers.hand_board.centers", [[0, 0]], "markers.hand_board.centers"),
         ("markers.hand_board.marker_size", None, "markers.hand_board.marker_size"),
+        ("camera.cx", -5000.0, "camera.cx"),
+        ("camera.cy", 1e6, "camera.cy"),
+        ("markers.desk_marker_id", 3, "markers.desk_marker_id"),
+        ("markers.desk_marker_id", -1, "markers.desk_marker_id"),
+        ("markers.hand_board.ids", [1, 2, -3, 4], "markers.hand_board.ids"),
     ],
 )
 def test_broken_field_is_named(tmp_path, path, value, message):
@@ -94,3 +99,9 @@ def test_corrupt_json_and_missing_file(tmp_path):
         load_calibration(tmp_path / "c.json")
     with pytest.raises(CalibrationError, match="cannot read"):
         load_calibration(tmp_path / "missing.json")
+
+
+def test_a_file_that_is_not_utf8_is_a_calibration_error(tmp_path):
+    (tmp_path / "c.json").write_bytes(b'{"schema_version": 1, "info": "\xff\xfe"}')
+    with pytest.raises(CalibrationError, match="not UTF-8"):
+        load_calibration(tmp_path / "c.json")
