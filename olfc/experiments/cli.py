@@ -1,7 +1,9 @@
 """`olfc-experiment NAME --out DIR [options]`: run one of the paper's experiments.
 
 Options are generated from each experiment's frozen config dataclass (field name with dashes,
-help text from the field metadata). Bad input ends with a one-line error and exit code 2.
+help text from the field metadata). Exit codes: 0 done; 1 the run failed (one-line reason on stderr
+and `status` / `status_reason` in `OUT/metrics.json`); 2 bad input (one-line error), found before
+any work starts: the config, `--out` and `--cache-dir` are checked first.
 """
 
 from __future__ import annotations
@@ -9,13 +11,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from olfc.errors import OlfcError
+from olfc.errors import ConfigError, OlfcError
 from olfc.experiments import bench, bfc, hysteresis, jmm, losses, quantitative, report_all, situations, structures
 from olfc.experiments.report import to_jsonable
+from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
 __all__ = ["EXPERIMENTS", "main"]
 
@@ -77,6 +81,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_fields(config) -> None:
+    """Checks every generated option shares: seeds are integers >= 0, floats are finite (`ConfigError`)."""
+    for f in dataclasses.fields(config):
+        value, flag = getattr(config, f.name), "--" + f.name.replace("_", "-")
+        if f.name.endswith("seed") and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+            raise ConfigError(f"{flag} must be an integer >= 0, got {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{flag} must be a finite number, got {value!r}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     import torch
@@ -84,16 +98,33 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # small networks: one thread is faster than two on 2 cores
     config_cls, run, _ = EXPERIMENTS[args.name]
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(config_cls)}
+    prog = f"olfc-experiment {args.name}"
     try:
         config = config_cls(**values)
-        metrics = run(config, args.out, progress=not args.no_progress)
+        check_fields(config)
+        prepare_dir(args.out, "--out")
+        if getattr(config, "cache_dir", None):
+            prepare_dir(config.cache_dir, "--cache-dir")
     except OlfcError as exc:
-        print(f"olfc-experiment {args.name}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        metrics = run(config, args.out, progress=not args.no_progress)
+    except ConfigError as exc:  # bad input only the run could see (e.g. a target outside the joint limits)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OlfcError as exc:
+        print(f"{prog}: failed: {exc}", file=sys.stderr)
+        try:
+            write_status(args.out, "failed", str(exc), experiment=args.name)
+        except OlfcError as write_exc:
+            print(f"{prog}: {write_exc}", file=sys.stderr)
+        return EXIT_FAILED
+    write_status(args.out, "done", experiment=args.name)
     summary = to_jsonable({k: v for k, v in metrics.items() if k not in ("config", "body_config")})
     print(json.dumps(_short(summary), indent=1)[:4000])
     print(f"wrote {args.out}/metrics.json and plots")
-    return 0
+    return EXIT_DONE
 
 
 def _short(obj):

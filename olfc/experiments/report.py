@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from olfc.outputs import write_text_atomic
+
 __all__ = ["plt", "save_figure", "to_jsonable", "write_metrics"]
 
 
@@ -39,12 +41,10 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def write_metrics(out_dir: Path, metrics: dict) -> Path:
-    """Write `metrics.json` into `out_dir` (created if missing); returns its path."""
+    """Write `metrics.json` into `out_dir` (created if missing) atomically; returns its path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "metrics.json"
-    path.write_text(json.dumps(to_jsonable(metrics), indent=2) + "\n")
-    return path
+    return write_text_atomic(out_dir / "metrics.json", json.dumps(to_jsonable(metrics), indent=2) + "\n")
 
 
 def save_figure(fig: plt.Figure, out_dir: Path, name: str) -> Path:

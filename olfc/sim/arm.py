@@ -225,6 +225,10 @@ class SimulatedArm:
         extend: Callable[[mujoco.MjSpec], None] | None = None,
     ) -> None:
         self.config = config or SimArmConfig()
+        if not isinstance(self.config, SimArmConfig):
+            raise ConfigError(f"config must be a SimArmConfig, got {self.config!r}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ConfigError(f"seed must be an integer >= 0 or None, got {seed!r}")
         self.model = build_true_model(self.config, extend=extend)
         self.data = mujoco.MjData(self.model)
         self._seed = seed
