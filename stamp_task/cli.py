@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
+from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
 __all__ = [
     "EstimateConfig",
@@ -29,6 +30,9 @@ __all__ = [
     "run_task",
     "task_main",
 ]
+
+#: Where `stamp-task` caches the pretrained networks.
+TASK_CACHE_DIR = Path("runs/cache")
 
 #: Box of the random postures [deg] (S-r, S-p, S-y, E-p, E-y).
 POSTURE_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
@@ -79,8 +83,23 @@ class EstimateConfig:
     saved_frames: int = 3
 
     def __post_init__(self) -> None:
+        _check_common(self)
         if self.postures < 1:
             raise OlfcError(f"--postures must be >= 1, got {self.postures}")
+
+
+def _check_common(config) -> None:
+    """Seeds are integers >= 0 and the render size is 64..4096 px (`ConfigError`)."""
+    from olfc.errors import ConfigError
+
+    for name in ("seed", "body_seed"):
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be an integer >= 0, got {value!r}")
+    for name in ("width", "height"):
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or not 64 <= value <= 4096:
+            raise ConfigError(f"--{name} must be an integer number of pixels in [64, 4096], got {value!r}")
 
 
 def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None) -> dict:
@@ -197,7 +216,8 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
 
 
 def estimate_main(argv: list[str] | None = None) -> int:
-    """`stamp-estimate`: bad input gives a one-line error and exit code 2."""
+    """`stamp-estimate`: exit 0 done, 1 failed (no valid frame, or an error during the run; the reason on stderr
+    and in metrics.json), 2 bad input (one-line error before any work)."""
     p = argparse.ArgumentParser(prog="stamp-estimate", description="Vision-only joint estimation over random postures.")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the postures (default 0)")
@@ -211,10 +231,20 @@ def estimate_main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
-        m = run_estimation(cfg, args.out, args.calibration)
+        _preflight(cfg, args.out, args.calibration)
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-estimate: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    try:
+        m = run_estimation(cfg, args.out, args.calibration)
+    except (OlfcError, ValueError, OSError) as exc:
+        return _failed("stamp-estimate", args.out, exc)
+    if m["commanded"] == 0 or m["valid_fraction"] == 0:
+        reason = f"no valid frame in {m['commanded']} commanded postures (of {m['postures']})"
+        print(f"stamp-estimate: failed: {reason}", file=sys.stderr)
+        write_status(args.out, "failed", reason)
+        return EXIT_FAILED
+    write_status(args.out, "done")
 
     def fmt(x: float | None) -> str:
         return "n/a" if x is None else f"{x:.2f}"
@@ -284,6 +314,7 @@ class TaskConfig:
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
 
+        _check_common(self)
         if self.near_paper not in NEAR_PAPER_MODES:
             raise OlfcError(f"--near-paper must be one of {NEAR_PAPER_MODES}, got {self.near_paper!r}")
         if self.press not in PRESS_MODES:
@@ -658,7 +689,8 @@ def _json_default(o):
 
 
 def task_main(argv: list[str] | None = None) -> int:
-    """`stamp-task`: the stamp routine before/after online learning; bad input: one-line error, exit code 2."""
+    """`stamp-task`: the stamp routine before/after online learning. Exit 0 done (a missed imprint goal is said on
+    stderr), 1 the routine aborted or the run failed (the reason on stderr and in metrics.json), 2 bad input."""
     p = argparse.ArgumentParser(prog="stamp-task", description="The stamp task (paper Fig. 10) in simulation.")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0, help="seed of learning targets, occlusion, sensors (default 0)")
@@ -717,10 +749,14 @@ def task_main(argv: list[str] | None = None) -> int:
             press_force_n=args.press_force,
             near_paper=args.near_paper,
         )
-        m = run_task(cfg, args.out, args.calibration, viewer=args.viewer)
+        _preflight(cfg, args.out, args.calibration, TASK_CACHE_DIR)
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-task: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    try:
+        m = run_task(cfg, args.out, args.calibration, viewer=args.viewer, cache_dir=TASK_CACHE_DIR)
+    except (OlfcError, ValueError, OSError) as exc:
+        return _failed("stamp-task", args.out, exc)
 
     def last(run):
         v = None if run is None else run["final_position_error_mm"]
@@ -735,4 +771,53 @@ def task_main(argv: list[str] | None = None) -> int:
         f"{imp['coverage'] * 100:.0f} %, smear {sm} mm; {m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
         + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
     )
-    return 0
+    if m["aborted"]:
+        print(f"stamp-task: failed: the routine aborted: {m['abort_reason']}", file=sys.stderr)
+        write_status(args.out, "aborted", str(m["abort_reason"]))
+        return EXIT_FAILED
+    missed = goal_missed(imp)
+    if missed:
+        print(f"stamp-task: goal missed: {missed}", file=sys.stderr)
+    write_status(args.out, "done", missed, goal_met=not missed)
+    return EXIT_DONE
+
+
+def goal_missed(imprint: dict) -> str:
+    """'' if the imprint metrics (`Imprint.to_metrics`, mm / N) meet their goal, else what missed it."""
+    goal, out = imprint["goal"], []
+    centre = imprint.get("center_error_mm")
+    if centre is None:
+        out.append("no imprint")
+    elif centre > goal["center_error_mm"]:
+        out.append(f"imprint centre {centre:.1f} mm from x_place (goal <= {goal['center_error_mm']:.1f} mm)")
+    if imprint["coverage"] < goal["min_coverage"]:
+        out.append(f"coverage {imprint['coverage'] * 100:.0f} % (goal >= {goal['min_coverage'] * 100:.0f} %)")
+    if imprint["peak_force_N"] < goal["min_peak_force_N"]:
+        out.append(f"peak force {imprint['peak_force_N']:.1f} N (goal >= {goal['min_peak_force_N']:.1f} N)")
+    smear = imprint.get("smear_mm")
+    if centre is not None and (smear is None or smear > goal["max_smear_mm"]):
+        shown = "unknown" if smear is None else f"{smear:.1f} mm"
+        out.append(f"smear {shown} (goal <= {goal['max_smear_mm']:.1f} mm)")
+    if not out and not imprint.get("goal_met", True):
+        out.append("imprint goal not met")
+    return "; ".join(out)
+
+
+def _preflight(config, out_dir: Path, calibration_file: Path | None, cache_dir: Path | None = None) -> None:
+    """Bad input found before any work: unusable output/cache folders, an invalid calibration file or one
+    for another render size."""
+    prepare_dir(out_dir, "--out")
+    if cache_dir is not None:
+        prepare_dir(cache_dir, "--cache-dir")
+    if calibration_file is not None:
+        _load_or_calibrate(config, out_dir, calibration_file)
+
+
+def _failed(prog: str, out_dir: Path, exc: Exception) -> int:
+    """Report a run that failed after it started: stderr, metrics.json status, exit code 1."""
+    print(f"{prog}: failed: {exc}", file=sys.stderr)
+    try:
+        write_status(out_dir, "failed", str(exc))
+    except OlfcError as write_exc:
+        print(f"{prog}: {write_exc}", file=sys.stderr)
+    return EXIT_FAILED
