@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES, BodyState, MusculoskeletalBody
 from olfc.control.base import FeedbackController, check_theta_ref
+from olfc.control.health import BodyHealthMonitor, HealthConfig
 from olfc.control.safety import SafetyGuard
 from olfc.errors import ConfigError, OlfcError, TensionLimitError
 
@@ -64,6 +65,8 @@ class ProtocolConfig:
         c_length_m: clip of ‖Δl‖₂ [m] (paper C_length = 100 mm).
         soft_tension_N: no further winding of a muscle above this tension [N] (None: off, the paper).
         start_range_deg: box of random starts [deg], (5, 2).
+        health: body-health check that stops an episode when a muscle does not respond or a joint does
+            not follow (`olfc.control.health`); None: off.
     """
 
     n_trial_max: int = 10
@@ -73,6 +76,7 @@ class ProtocolConfig:
     c_length_m: float = 0.1
     soft_tension_N: float | None = None
     start_range_deg: np.ndarray = field(default_factory=lambda: START_RANGE_DEG.copy())
+    health: HealthConfig | None = field(default_factory=HealthConfig)
 
     def __post_init__(self) -> None:
         if self.n_trial_max < 0 or self.n_rand_max < 1:
@@ -193,6 +197,7 @@ def run_episode(
     theta_ref = check_theta_ref(theta_ref, body.joint_limits)
     start = check_theta_ref(start, body.joint_limits, "start")
     guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
+    health = None if config.health is None else BodyHealthMonitor(config.health)
     controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:
@@ -220,8 +225,15 @@ def run_episode(
         outcome = guard.execute(body, state, delta, config.command_duration_s, theta_ref=theta_ref)
         state = outcome.state
         peak = max(peak, float(state.tension.max()))
+        sick = (
+            ""
+            if outcome.stopped or health is None
+            else health.observe(records[-1], state, outcome.executed_delta, theta_ref)
+        )
         if outcome.stopped:
             stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
+        elif sick:
+            stop = (trial, sick, health.muscle)
         elif learner is not None:
             learner.observe(theta_before, _theta(state), outcome.executed_delta, tension_before)
         records.append(state)

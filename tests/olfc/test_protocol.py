@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -74,3 +76,83 @@ def test_target_outside_limits_is_a_clear_error():
 def test_parse_target_rejects_bad_text(text):
     with pytest.raises(ConfigError):
         parse_target_deg(text)
+
+
+class _DeadMuscleBody(LinearFakeBody):
+    """Muscle 3 carries no tension whatever is commanded; joints do not move (nothing pulls them)."""
+
+    def state(self):
+        s = super().state()
+        s.tension[3] = 0.0
+        return s
+
+    def command(self, length_ref, duration=3.0, settle=True):
+        self.commands += 1
+        self.length_ref = np.asarray(length_ref, float).copy()
+        return self.state()
+
+
+class _WindMuscle3(FeedbackController):
+    def delta_length(self, state, theta_ref):
+        return -0.03 * (np.arange(10) == 3)  # wind muscle 3 by 30 mm per step
+
+
+def test_a_muscle_that_does_not_respond_stops_the_episode():
+    body = _DeadMuscleBody()
+    ep = run_episode(
+        body,
+        _WindMuscle3(),
+        THETA_REF,
+        np.zeros(5),
+        None,
+        ProtocolConfig(n_trial_max=8),
+        start_feedforward=body.lengths,
+    )
+    assert ep.stopped_at_trial == 3  # 90 mm wound after three steps (threshold 80 mm)
+    assert ep.stopped_muscle == "latissimus"
+    assert "muscle 'latissimus' does not respond: wound 90 mm" in ep.stop_reason
+    assert body.commands == 1 + 3  # the start move, then nothing after the stop
+
+
+class _StuckJointBody(LinearFakeBody):
+    """E-p is seized: it stays where it is whatever is commanded; wires wound against it tighten."""
+
+    def state(self):
+        s = super().state()
+        stretch = self.lengths(self.theta) - self.length_ref
+        return dataclasses.replace(s, tension=np.maximum(30.0 + 4000.0 * stretch, 0.0))
+
+    def command(self, length_ref, duration=3.0, settle=True):
+        held = self.theta[3]
+        out = super().command(length_ref, duration, settle)
+        self.theta[3] = held
+        return self.state()
+
+
+def test_a_joint_that_does_not_follow_stops_the_episode():
+    body = _StuckJointBody()
+    target = np.deg2rad([30, -30, 30, -90, 30])
+    ep = run_episode(
+        body, ExactBFC(body), target, np.zeros(5), None, ProtocolConfig(n_trial_max=10), start_feedforward=body.lengths
+    )
+    assert ep.stopped_at_trial == 4 and ep.stopped_muscle is None
+    assert "joint E-p does not follow: 4 commands" in ep.stop_reason and "90 deg from its target" in ep.stop_reason
+
+
+def test_health_check_off_runs_every_trial():
+    body = _StuckJointBody()
+    target = np.deg2rad([30, -30, 30, -90, 30])
+    cfg = ProtocolConfig(n_trial_max=6, health=None)
+    ep = run_episode(body, ExactBFC(body), target, np.zeros(5), None, cfg, start_feedforward=body.lengths)
+    assert ep.stopped_at_trial is None
+
+
+def test_a_healthy_simulated_arm_is_not_flagged(arm, geo):
+    """Geometric BFC on the simulated arm from a far start: every trial runs, no health stop."""
+    from olfc.control import GeometricFeedback
+
+    arm.reset()
+    start = np.deg2rad([0, -60, 0, -100, 0])
+    cfg = ProtocolConfig(n_trial_max=3, command_duration_s=1.0)
+    ep = run_episode(arm, GeometricFeedback(geo), THETA_REF, start, geo.motor_lengths, cfg)
+    assert ep.stopped_at_trial is None, ep.stop_reason
