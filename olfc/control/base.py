@@ -13,7 +13,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, BodyState
-from olfc.errors import InvalidTargetError, OlfcError
+from olfc.errors import InvalidInputError, InvalidTargetError, OlfcError
 
 __all__ = ["FeedbackController", "check_theta_ref"]
 
@@ -81,6 +81,12 @@ class FeedbackController(ABC):
         """θ_cur [rad] of a state; a clear error for a body without joint sensors."""
         if state.theta is None:
             raise OlfcError("this controller needs θ_cur: the body has no joint sensors and no θ_est was given")
+        try:
+            theta = np.asarray(state.theta, dtype=float)
+        except (TypeError, ValueError):
+            theta = np.full(1, np.nan)
+        if theta.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(theta)):
+            raise InvalidInputError(f"θ_cur (state.theta) must be 5 finite angles [rad], got {state.theta!r}")
         return state.theta
 
     def __repr__(self) -> str:

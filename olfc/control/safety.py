@@ -66,8 +66,8 @@ class SafetyGuard:
         slack_tension_N: float | None = None,
         slack_step_m: float = 0.002,
     ) -> None:
-        if not c_length > 0:
-            raise OlfcError(f"C_length must be > 0 m, got {c_length}")
+        if not (isinstance(c_length, int | float) and np.isfinite(c_length) and c_length > 0):
+            raise OlfcError(f"C_length must be a finite length > 0 m, got {c_length!r}")
         if soft_tension_N is not None and not soft_tension_N > 0:
             raise OlfcError(f"soft_tension_N must be > 0 N or None, got {soft_tension_N}")
         if slack_tension_N is not None and not (slack_tension_N > 0 and 0 < slack_step_m <= 0.01):
@@ -109,7 +109,10 @@ class SafetyGuard:
 
     def clip(self, delta: np.ndarray) -> tuple[np.ndarray, bool]:
         """Reject NaN/inf; scale Δl down to ‖Δl‖₂ ≤ C_length. Returns (Δl, clipped)."""
-        delta = np.asarray(delta, dtype=float)
+        try:
+            delta = np.asarray(delta, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise UnsafeCommandError(f"Δl must be 10 numbers [m], got {delta!r}") from exc
         if delta.shape != (10,):
             raise UnsafeCommandError(f"Δl must have shape (10,), got {delta.shape}")
         if not np.all(np.isfinite(delta)):

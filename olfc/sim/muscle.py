@@ -34,8 +34,10 @@ class WireLaw:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
                 raise ConfigError(f"WireLaw.{name} must be a finite number, got {value!r}")
-        if not (self.k1 >= 0 and self.k2 > 0):
-            raise ConfigError(f"WireLaw needs k1 >= 0 N/m and k2 > 0 N/m², got k1={self.k1}, k2={self.k2}")
+        if not (0 <= self.k1 <= 1e9 and 0 < self.k2 <= 1e12):
+            raise ConfigError(
+                f"WireLaw needs 0 <= k1 <= 1e9 N/m and 0 < k2 <= 1e12 N/m², got k1={self.k1}, k2={self.k2}"
+            )
 
     def tension(self, elongation: np.ndarray) -> np.ndarray:
         """Tension [N] from elongation [m] (any shape); zero where the wire is slack (x ≤ 0)."""

@@ -124,7 +124,7 @@ class _StuckJointBody(LinearFakeBody):
 
     def command(self, length_ref, duration=3.0, settle=True):
         held = self.theta[3]
-        out = super().command(length_ref, duration, settle)
+        super().command(length_ref, duration, settle)
         self.theta[3] = held
         return self.state()
 
