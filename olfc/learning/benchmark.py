@@ -1,10 +1,10 @@
 """Online-update cost against the store size: `python -m olfc.learning.benchmark [SIZES ...]`.
 
-For each store size N the store is filled with N random transitions (rad, m, N), then the median
+For each store size N a store is filled with N random transitions (rad, m, N), then the median
 wall time of `OnlineLearner.update` (one batch of N_data + N_limit + N_const samples, N_epoch Adam
-steps) is measured over `--calls` updates. An untrained Type B network on a small geometric pool
-is enough: the cost of an update does not depend on what the network has learned. Prints one line
-per size and the ratio of the largest to the smallest.
+steps) is measured over `--calls` updates, the sizes timed in turns. An untrained Type B network
+on a small geometric pool is enough: the cost of an update does not depend on what the network has
+learned. Prints one line per size and the ratio of the largest to the smallest.
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions
 from olfc.networks.transition import TypeBNetwork
 
-__all__ = ["main", "update_time_ms"]
+__all__ = ["main", "update_times_ms"]
 
 
-def update_time_ms(n_store: int, calls: int = 200, seed: int = 0) -> float:
-    """Median time of one online update [ms] with `n_store` samples in an in-memory store."""
+def _learner(n_store: int, seed: int = 0) -> OnlineLearner:
+    """A learner on an untrained, scaled Type B network with `n_store` random samples in memory."""
     rng = np.random.default_rng(seed)
     pool = geometric_transitions(GeometricModel(), 300, PretrainConfig(), seed=seed)
     torch.manual_seed(seed)
@@ -35,14 +35,28 @@ def update_time_ms(n_store: int, calls: int = 200, seed: int = 0) -> float:
     learner = OnlineLearner(net, pool, OnlineConfig(), rng=seed)
     for _ in range(n_store):
         learner.store.add(rng.normal(0, 0.3, 5), rng.normal(0, 0.3, 5), rng.normal(0, 0.01, 10), rng.uniform(0, 50, 10))
-    for _ in range(10):  # warm-up
-        learner.update()
-    times = []
-    for _ in range(calls):
-        t = time.perf_counter()
-        learner.update()
-        times.append((time.perf_counter() - t) * 1e3)
-    return float(np.median(times))
+    return learner
+
+
+def update_times_ms(sizes: list[int], calls: int = 200, rounds: int = 5, seed: int = 0) -> dict[int, float]:
+    """Median time of one online update [ms] per store size.
+
+    The sizes are timed in turns (`rounds` rounds of `calls // rounds` updates each), so a change of the
+    machine's load during the measurement affects every size alike.
+    """
+    learners = {n: _learner(n, seed) for n in sizes}
+    times: dict[int, list[float]] = {n: [] for n in sizes}
+    for learner in learners.values():
+        for _ in range(10):  # warm-up
+            learner.update()
+    per_round = max(1, calls // rounds)
+    for _ in range(rounds):
+        for n, learner in learners.items():
+            for _ in range(per_round):
+                t = time.perf_counter()
+                learner.update()
+                times[n].append((time.perf_counter() - t) * 1e3)
+    return {n: float(np.median(t)) for n, t in times.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         print("benchmark: error: sizes and --calls must be >= 1", file=sys.stderr)
         return 2
     torch.set_num_threads(1)
-    results = {n: update_time_ms(n, args.calls) for n in args.sizes}
+    results = update_times_ms(args.sizes, args.calls)
     for n, ms in results.items():
         print(f"store {n:>7d} samples: online update {ms:.2f} ms (median of {args.calls})")
     lo, hi = min(results), max(results)

@@ -184,3 +184,13 @@ def test_kill_9_of_a_writer_loses_no_complete_sample(tmp_path):
         np.testing.assert_allclose(store.batch().theta[-1], json.loads(complete[-1])["theta"])
     assert store.add(np.zeros(5), np.zeros(5), np.zeros(10), np.zeros(10))
     assert len(TransitionStore(0.1, path)) == len(store)
+
+
+def test_benchmark_command_prints_one_line_per_size(capsys):
+    from olfc.learning.benchmark import main
+
+    assert main(["20", "200", "--calls", "5"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("store      20 samples: online update") and out[1].startswith("store     200 samples")
+    assert out[2].startswith("ratio 200 / 20 samples: ")
+    assert main(["0"]) == 2
