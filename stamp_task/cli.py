@@ -20,6 +20,9 @@ from tqdm import tqdm
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
+from stamp_task.outcome import check_common as _check_common
+from stamp_task.outcome import failed as _failed
+from stamp_task.outcome import goal_missed
 
 __all__ = [
     "EstimateConfig",
@@ -86,20 +89,6 @@ class EstimateConfig:
         _check_common(self)
         if self.postures < 1:
             raise OlfcError(f"--postures must be >= 1, got {self.postures}")
-
-
-def _check_common(config) -> None:
-    """Seeds are integers >= 0 and the render size is 64..4096 px (`ConfigError`)."""
-    from olfc.errors import ConfigError
-
-    for name in ("seed", "body_seed"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"--{name.replace('_', '-')} must be an integer >= 0, got {value!r}")
-    for name in ("width", "height"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or not 64 <= value <= 4096:
-            raise ConfigError(f"--{name} must be an integer number of pixels in [64, 4096], got {value!r}")
 
 
 def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None) -> dict:
@@ -782,27 +771,6 @@ def task_main(argv: list[str] | None = None) -> int:
     return EXIT_DONE
 
 
-def goal_missed(imprint: dict) -> str:
-    """'' if the imprint metrics (`Imprint.to_metrics`, mm / N) meet their goal, else what missed it."""
-    goal, out = imprint["goal"], []
-    centre = imprint.get("center_error_mm")
-    if centre is None:
-        out.append("no imprint")
-    elif centre > goal["center_error_mm"]:
-        out.append(f"imprint centre {centre:.1f} mm from x_place (goal <= {goal['center_error_mm']:.1f} mm)")
-    if imprint["coverage"] < goal["min_coverage"]:
-        out.append(f"coverage {imprint['coverage'] * 100:.0f} % (goal >= {goal['min_coverage'] * 100:.0f} %)")
-    if imprint["peak_force_N"] < goal["min_peak_force_N"]:
-        out.append(f"peak force {imprint['peak_force_N']:.1f} N (goal >= {goal['min_peak_force_N']:.1f} N)")
-    smear = imprint.get("smear_mm")
-    if centre is not None and (smear is None or smear > goal["max_smear_mm"]):
-        shown = "unknown" if smear is None else f"{smear:.1f} mm"
-        out.append(f"smear {shown} (goal <= {goal['max_smear_mm']:.1f} mm)")
-    if not out and not imprint.get("goal_met", True):
-        out.append("imprint goal not met")
-    return "; ".join(out)
-
-
 def _preflight(config, out_dir: Path, calibration_file: Path | None, cache_dir: Path | None = None) -> None:
     """Bad input found before any work: unusable output/cache folders, an invalid calibration file or one
     for another render size."""
@@ -811,13 +779,3 @@ def _preflight(config, out_dir: Path, calibration_file: Path | None, cache_dir: 
         prepare_dir(cache_dir, "--cache-dir")
     if calibration_file is not None:
         _load_or_calibrate(config, out_dir, calibration_file)
-
-
-def _failed(prog: str, out_dir: Path, exc: Exception) -> int:
-    """Report a run that failed after it started: stderr, metrics.json status, exit code 1."""
-    print(f"{prog}: failed: {exc}", file=sys.stderr)
-    try:
-        write_status(out_dir, "failed", str(exc))
-    except OlfcError as write_exc:
-        print(f"{prog}: {write_exc}", file=sys.stderr)
-    return EXIT_FAILED
