@@ -23,6 +23,7 @@ from olfc.control.base import FeedbackController, check_theta_ref
 from olfc.control.health import BodyHealthMonitor, HealthConfig
 from olfc.control.safety import SafetyGuard
 from olfc.errors import ConfigError, OlfcError, TensionLimitError
+from olfc.validation import check_int, check_number
 
 __all__ = [
     "START_RANGE_DEG",
@@ -79,8 +80,13 @@ class ProtocolConfig:
     health: HealthConfig | None = field(default_factory=HealthConfig)
 
     def __post_init__(self) -> None:
-        if self.n_trial_max < 0 or self.n_rand_max < 1:
-            raise ConfigError("n_trial_max must be >= 0 and n_rand_max >= 1")
+        check_int("ProtocolConfig", "n_trial_max", self.n_trial_max, 0)
+        check_int("ProtocolConfig", "n_rand_max", self.n_rand_max, 1)
+        check_number("ProtocolConfig", "f_const_N", self.f_const_N, 0.0)
+        check_number("ProtocolConfig", "command_duration_s", self.command_duration_s, 0.0, 600.0, open_lo=True)
+        check_number("ProtocolConfig", "c_length_m", self.c_length_m, 0.0, 1.0, open_lo=True)
+        if self.soft_tension_N is not None:
+            check_number("ProtocolConfig", "soft_tension_N", self.soft_tension_N, 0.0, open_lo=True)
 
 
 @dataclass(frozen=True)

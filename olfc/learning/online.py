@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.learning.store import TransitionStore
+from olfc.learning.store import StoreError, TransitionStore
 from olfc.networks.transition import TransitionBatch, TransitionNetwork
+from olfc.validation import check_int, check_number
 
 __all__ = ["OnlineConfig", "OnlineLearner"]
 
@@ -40,6 +41,16 @@ class OnlineConfig:
     n_epoch: int = 3
     noise_m: float = 0.0
     epochs_scale: int = 1
+
+    def __post_init__(self) -> None:
+        check_number("OnlineConfig", "c_length_m", self.c_length_m, 0.0, 1.0, open_lo=True)
+        check_number("OnlineConfig", "noise_m", self.noise_m, 0.0, 0.1)
+        check_int("OnlineConfig", "n_thre", self.n_thre, 0)
+        check_int("OnlineConfig", "n_data", self.n_data, 1)
+        for name in ("n_limit", "n_const"):
+            check_int("OnlineConfig", name, getattr(self, name), 0)
+        for name in ("n_epoch", "epochs_scale"):
+            check_int("OnlineConfig", name, getattr(self, name), 1, 10000)
 
 
 class OnlineLearner:
@@ -76,7 +87,10 @@ class OnlineLearner:
         """Store an executed command and, past N_thre samples, run one update. Returns True if trained."""
         if self.frozen:
             return False
-        dl = np.asarray(delta_length, dtype=float)
+        try:
+            dl = np.asarray(delta_length, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise StoreError(f"delta_length must be numeric [m], got {delta_length!r}") from exc
         if self.config.noise_m > 0:
             dl = dl + self.rng.uniform(0.0, self.config.noise_m, dl.shape)
         self.store.add(theta, theta_next, dl, tension)

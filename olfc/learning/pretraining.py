@@ -27,6 +27,7 @@ from olfc.networks.transition import (
     load_transition_network,
 )
 from olfc.protocol import START_RANGE_DEG
+from olfc.validation import check_int, check_number, check_range_pair, check_sizes
 
 __all__ = ["PretrainConfig", "geometric_transitions", "make_network", "pretrained_network"]
 
@@ -53,6 +54,16 @@ class PretrainConfig:
     tension_range_N: tuple[float, float] = (0.0, 300.0)
     hidden: tuple[int, ...] = (40, 20, 20)
     online_lr: float = 3e-3
+
+    def __post_init__(self) -> None:
+        check_int("PretrainConfig", "samples", self.samples, 1)
+        check_int("PretrainConfig", "epochs", self.epochs, 1)
+        check_int("PretrainConfig", "batch_size", self.batch_size, 1)
+        for name in ("lr", "online_lr", "sigma_rad"):
+            check_number("PretrainConfig", name, getattr(self, name), 0.0, 10.0, open_lo=True)
+        check_number("PretrainConfig", "margin_deg", self.margin_deg, 0.0, 90.0)
+        check_range_pair("PretrainConfig", "tension_range_N", self.tension_range_N, 0.0)
+        check_sizes("PretrainConfig", "hidden", self.hidden)
 
 
 def geometric_transitions(geo: GeometricModel, n: int, config: PretrainConfig, seed: int) -> TransitionBatch:

@@ -18,11 +18,12 @@ import numpy as np
 import torch
 
 from olfc.body import JOINT_LIMITS_DEG
-from olfc.errors import OlfcError
+from olfc.errors import InvalidInputError, OlfcError
 from olfc.geometric import GeometricModel
 from olfc.networks.checkpoint import load_cached, load_network, save_network
 from olfc.networks.mlp import ScaledMLP, fit
 from olfc.sim.muscle import WireLaw
+from olfc.validation import check_int, check_number, check_range_pair, check_sizes
 
 __all__ = ["JMMConfig", "JointMuscleMap"]
 
@@ -53,6 +54,16 @@ class JMMConfig:
     lr: float = 1e-2
     batch_size: int = 1024
 
+    def __post_init__(self) -> None:
+        check_sizes("JMMConfig", "hidden", self.hidden)
+        check_range_pair("JMMConfig", "tension_range_N", self.tension_range_N, 0.0)
+        check_number("JMMConfig", "zero_tension_N", self.zero_tension_N, 0.0)
+        check_number("JMMConfig", "margin_deg", self.margin_deg, 0.0, 45.0)
+        check_number("JMMConfig", "lr", self.lr, 0.0, 10.0, open_lo=True)
+        for name in ("geometric_samples", "geometric_epochs", "batch_size"):
+            check_int("JMMConfig", name, getattr(self, name), 1)
+        check_int("JMMConfig", "sensor_epochs", self.sensor_epochs, 0)
+
 
 class JointMuscleMap:
     """h(θ, f) → l as a `ScaledMLP` (15 → hidden → 10)."""
@@ -67,8 +78,15 @@ class JointMuscleMap:
 
     def lengths(self, theta: np.ndarray, tension: np.ndarray | float) -> np.ndarray:
         """h(θ, f) [m]: θ (…, 5) [rad], f (…, 10) or scalar [N] → (…, 10)."""
-        theta = np.asarray(theta, dtype=float)
-        f = np.broadcast_to(np.asarray(tension, dtype=float), (*theta.shape[:-1], 10))
+        try:
+            theta = np.asarray(theta, dtype=float)
+            if theta.ndim == 0 or theta.shape[-1] != 5:
+                raise ValueError(f"θ must have shape (…, 5), got {theta.shape}")
+            f = np.broadcast_to(np.asarray(tension, dtype=float), (*theta.shape[:-1], 10))
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"JMM input: θ (…, 5) [rad] and f (…, 10) or scalar [N] expected: {exc}") from exc
+        if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(f))):
+            raise InvalidInputError("JMM input θ or f holds NaN/inf")
         x = torch.as_tensor(np.concatenate([theta, f], axis=-1), dtype=torch.float32)
         with torch.no_grad():
             out = self.model(x).double().numpy()

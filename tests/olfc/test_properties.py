@@ -286,3 +286,55 @@ def test_body_commands_move_validly_or_raise_an_olfc_error(arm, offset, duration
     except OlfcError:
         return
     assert _finite(state.theta) and _finite(state.tension) and np.all(state.tension >= 0)
+
+
+_CONFIG_FIELDS = {
+    "OnlineConfig": ["c_length_m", "n_thre", "n_data", "n_limit", "n_const", "n_epoch", "noise_m", "epochs_scale"],
+    "PretrainConfig": ["samples", "epochs", "lr", "batch_size", "sigma_rad", "margin_deg", "tension_range_N", "hidden"],
+    "JMMConfig": ["hidden", "tension_range_N", "zero_tension_N", "margin_deg", "geometric_samples", "lr"],
+    "ProtocolConfig": ["n_trial_max", "n_rand_max", "f_const_N", "command_duration_s", "c_length_m", "soft_tension_N"],
+}
+
+
+@SETTINGS
+@given(data=st.data())
+def test_learning_and_protocol_configs_accept_only_valid_values(data):
+    from olfc.learning.online import OnlineConfig
+    from olfc.learning.pretraining import PretrainConfig
+    from olfc.networks.jmm import JMMConfig
+    from olfc.protocol import ProtocolConfig
+
+    classes = {
+        "OnlineConfig": OnlineConfig,
+        "PretrainConfig": PretrainConfig,
+        "JMMConfig": JMMConfig,
+        "ProtocolConfig": ProtocolConfig,
+    }
+    name = data.draw(st.sampled_from(sorted(classes)))
+    fields = data.draw(st.dictionaries(st.sampled_from(_CONFIG_FIELDS[name]), anything, max_size=2))
+    try:
+        cfg = classes[name](**fields)
+    except OlfcError:
+        return
+    for value in vars(cfg).values():
+        if isinstance(value, float):
+            assert math.isfinite(value)
+
+
+@SETTINGS
+@given(samples=st.lists(st.tuples(near_arrays, near_arrays, near_arrays, near_arrays), min_size=1, max_size=4))
+def test_online_learner_keeps_finite_weights_or_raises_an_olfc_error(geo, samples):
+    import torch
+
+    from olfc.learning.online import OnlineConfig, OnlineLearner
+    from olfc.learning.pretraining import PretrainConfig, geometric_transitions
+
+    pool = geometric_transitions(geo, 20, PretrainConfig(samples=20), seed=0)
+    net = TypeANetwork.create(hidden=(8,))
+    learner = OnlineLearner(net, pool, OnlineConfig(n_thre=0, n_epoch=1), rng=0)
+    for s in samples:
+        try:
+            learner.observe(*s)
+        except OlfcError:
+            pass
+    assert all(torch.isfinite(p).all() for p in net.mlp.parameters())

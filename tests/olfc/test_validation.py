@@ -11,9 +11,14 @@ from olfc.body import BodyState
 from olfc.control import GeometricFeedback, SafetyGuard, TypeAController, TypeBController
 from olfc.errors import ConfigError, InvalidCommandError, InvalidInputError, InvalidTargetError, OlfcError
 from olfc.geometric import GeometricModel
+from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions, pretrained_network
+from olfc.learning.store import StoreError
 from olfc.networks.checkpoint import CacheWarning, CheckpointError
+from olfc.networks.jmm import JMMConfig, JointMuscleMap
+from olfc.networks.mlp import ScaledMLP
 from olfc.networks.transition import TypeANetwork, TypeBNetwork, load_transition_network
+from olfc.protocol import ProtocolConfig
 from olfc.sim import SimArmConfig
 from olfc.sim.muscle import WireLaw
 from tests.olfc.fakes import LinearFakeBody
@@ -154,3 +159,41 @@ def test_a_corrupt_cache_entry_is_rebuilt_with_a_warning(geo, tmp_path, damage):
 def test_checkpoint_writes_leave_no_temporary_files(tmp_path):
     TypeANetwork.create().save(tmp_path / "a.pt")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "a.pt"]
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: OnlineConfig(n_data=0), "n_data must be"),
+        (
+            lambda: OnlineConfig(c_length_m=float("nan")),
+            "c_length_m",
+        ),
+        (lambda: OnlineConfig(noise_m=-0.001), "noise_m"),
+        (lambda: PretrainConfig(samples=0), "samples must be"),
+        (lambda: PretrainConfig(hidden=(40, 0)), "hidden must be"),
+        (lambda: PretrainConfig(tension_range_N=(300.0, 0.0)), "low <= high"),
+        (lambda: JMMConfig(lr=float("inf")), "JMMConfig.lr"),
+        (lambda: ProtocolConfig(command_duration_s=1e12), "command_dur"),
+        (lambda: ProtocolConfig(soft_tension_N=float("nan")), "soft_ten"),
+    ],
+)
+def test_learning_and_protocol_configs_validate_in_post_init(make, message):
+    with pytest.raises(ConfigError, match=message):
+        make()
+
+
+def test_jmm_input_of_the_wrong_form_is_an_input_error():
+    jmm = JointMuscleMap(ScaledMLP(15, 10, (8,)))
+    for theta, f in ((np.zeros(4), 30.0), (np.zeros(5), np.zeros(3)), (np.full(5, np.nan), 30.0), ("x", 1.0)):
+        with pytest.raises(InvalidInputError, match="JMM input"):
+            jmm.lengths(theta, f)
+
+
+def test_online_learner_refuses_a_non_numeric_sample(geo, pool):
+    learner = OnlineLearner(TypeANetwork.create(), pool, OnlineConfig(noise_m=0.005), rng=0)
+    with pytest.raises(StoreError, match="delta_length"):
+        learner.observe(THETA, THETA, "ten", np.zeros(10))
+    with pytest.raises(StoreError, match="delta_length must hold 10"):
+        learner.observe(THETA, THETA, np.zeros(4), np.zeros(10))
+    assert len(learner.store) == 0
