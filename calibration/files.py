@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from olfc.errors import OlfcError
+from olfc.outputs import write_text_atomic
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -150,7 +151,10 @@ def save_calibration(path: Path | str, cal: Calibration) -> None:
     """Write `cal` as JSON to `path` (validated first, so a bad calibration is never written)."""
     data = calibration_to_dict(cal)
     calibration_from_dict(data)
-    Path(path).write_text(json.dumps(data, indent=2))
+    try:
+        write_text_atomic(Path(path), json.dumps(data, indent=2))
+    except OlfcError as exc:
+        raise CalibrationError(str(exc)) from exc
 
 
 # --------------------------------------------------------------------------------- reading

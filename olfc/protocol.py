@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES, BodyState, MusculoskeletalBody
+from olfc.body import BodyState, MusculoskeletalBody
 from olfc.control.base import FeedbackController, check_theta_ref
 from olfc.control.health import BodyHealthMonitor, HealthConfig
 from olfc.control.safety import SafetyGuard
@@ -167,16 +167,8 @@ def parse_target_deg(text: str) -> np.ndarray:
 
 
 def validate_target(theta_ref: np.ndarray, joint_limits: np.ndarray) -> np.ndarray:
-    """Check θ_ref [rad] against the joint limits [rad], (5, 2); the error names the joint."""
-    theta_ref = np.asarray(theta_ref, dtype=float)
-    for j, name in enumerate(JOINT_NAMES):
-        lo, hi = joint_limits[j]
-        if not lo <= theta_ref[j] <= hi:
-            raise ConfigError(
-                f"target {name} = {np.rad2deg(theta_ref[j]):.1f} deg is outside the joint limits "
-                f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
-            )
-    return theta_ref
+    """Check θ_ref [rad], a finite (5,) vector, against the joint limits [rad], (5, 2); the error names the joint."""
+    return check_theta_ref(theta_ref, joint_limits, name="target")
 
 
 def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray = START_RANGE_DEG) -> np.ndarray:

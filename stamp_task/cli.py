@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
-from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
+from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status, write_text_atomic
 from stamp_task.outcome import check_common as _check_common
 from stamp_task.outcome import failed as _failed
 from stamp_task.outcome import goal_missed
@@ -190,7 +190,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
         "ik_ms_median": stat(np.array(ik_ms), np.median),
         "frames": rows,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_text_atomic(out_dir / "metrics.json", json.dumps(metrics, indent=2))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
@@ -625,7 +625,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         },
         "runtime_s": time.perf_counter() - t_start,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+    write_text_atomic(out_dir / "metrics.json", json.dumps(metrics, indent=2, default=_json_default))
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for name, run in (("before learning", before), ("after learning", after)):

@@ -197,3 +197,31 @@ def test_online_learner_refuses_a_non_numeric_sample(geo, pool):
     with pytest.raises(StoreError, match="delta_length must hold 10"):
         learner.observe(THETA, THETA, np.zeros(4), np.zeros(10))
     assert len(learner.store) == 0
+
+
+@pytest.mark.parametrize("bad", [np.zeros(4), np.full(5, np.nan), "abc"])
+def test_validate_target_of_the_wrong_form_is_a_config_error(bad):
+    from olfc.protocol import validate_target
+
+    with pytest.raises(ConfigError, match="target"):
+        validate_target(bad, np.deg2rad(np.tile([-90.0, 90.0], (5, 1))))
+
+
+def test_run_episode_checks_target_and_start_before_anything_moves():
+    from olfc.protocol import run_episode
+
+    body = LinearFakeBody()
+    ctrl = GeometricFeedback.__new__(GeometricFeedback)  # never asked: the episode is refused first
+    with pytest.raises(InvalidTargetError, match=r"theta_ref S-y = 200\.0 deg"):
+        run_episode(body, ctrl, np.deg2rad([0, 0, 200, -60, 0]), np.zeros(5), body.lengths)
+    with pytest.raises(InvalidTargetError, match="start must have shape"):
+        run_episode(body, ctrl, THETA, np.zeros(3), body.lengths)
+    assert body.commands == 0
+
+
+def test_calibration_save_into_a_missing_folder_is_a_calibration_error(tmp_path):
+    from calibration.files import CalibrationError, save_calibration
+    from tests.calibration.test_files import _cal
+
+    with pytest.raises(CalibrationError, match="cannot write"):
+        save_calibration(tmp_path / "missing" / "c.json", _cal())
