@@ -159,7 +159,7 @@ class TransitionStore:
             raise StoreError(f"cannot write the transition store {self.path}: {exc}") from exc
 
     def _warn(self, message: str) -> None:
-        warnings.warn(f"transition store {message}", StoreWarning, stacklevel=4)
+        warnings.warn(f"transition store {message}", StoreWarning, stacklevel=6)  # the caller of TransitionStore()
 
     def _open(self) -> None:
         """Create the folder and file (with its header) or load the existing file (resume)."""
