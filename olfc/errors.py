@@ -18,7 +18,19 @@ __all__ = [
 
 
 class OlfcError(Exception):
-    """Root of every error raised on purpose by `olfc`."""
+    """Root of every error raised on purpose by `olfc`.
+
+    Its text is always one line (whitespace and line breaks of the message, e.g. of an array's repr,
+    collapse to single spaces) of at most `MAX_MESSAGE_CHARS` characters, so a command-line tool can print
+    it as its one-line error.
+    """
+
+    MAX_MESSAGE_CHARS = 600
+
+    def __str__(self) -> str:
+        text = " ".join(super().__str__().split())
+        limit = self.MAX_MESSAGE_CHARS
+        return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ConfigError(OlfcError, ValueError):

@@ -37,6 +37,12 @@ near_arrays = st.one_of(
 anything = st.one_of(st.none(), st.booleans(), st.text(max_size=8), floats, st.integers(-(10**6), 10**6), near_arrays)
 
 
+def _one_line(exc: OlfcError) -> None:
+    """A package error reads as one bounded line."""
+    text = str(exc)
+    assert text and "\n" not in text and len(text) <= OlfcError.MAX_MESSAGE_CHARS
+
+
 def _finite(x) -> bool:
     return bool(np.all(np.isfinite(np.asarray(x, dtype=float))))
 
@@ -46,7 +52,8 @@ def _finite(x) -> bool:
 def test_check_theta_ref_returns_a_valid_target_or_an_olfc_error(theta):
     try:
         out = check_theta_ref(theta)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert out.shape == (5,) and _finite(out)
 
@@ -56,7 +63,8 @@ def test_check_theta_ref_returns_a_valid_target_or_an_olfc_error(theta):
 def test_geometric_lengths_are_finite_or_an_olfc_error(geo, theta):
     try:
         out = geo.lengths(theta)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert _finite(out) and out.shape[-1] == 10
 
@@ -70,7 +78,8 @@ def test_controller_answers_finite_or_an_olfc_error(geo, theta_cur, theta_ref):
     try:
         state = BodyState(np.asarray(theta_cur, float), z, z + 30.0, z, 0.0, np.zeros(10, bool))
         out = GeometricFeedback(geo).delta_length(state, theta_ref)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert out.shape == (10,) and _finite(out)
 
@@ -80,7 +89,8 @@ def test_controller_answers_finite_or_an_olfc_error(geo, theta_cur, theta_ref):
 def test_guard_clip_is_bounded_and_finite_or_an_olfc_error(delta, c_length):
     try:
         out, _ = SafetyGuard(c_length).clip(delta)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert _finite(out) and np.linalg.norm(out) <= c_length * (1 + 1e-9)
 
@@ -91,13 +101,14 @@ def test_store_add_keeps_only_finite_short_samples(tmp_path_factory, rows, c_len
     path = tmp_path_factory.mktemp("store") / "s.jsonl"
     try:
         store = TransitionStore(c_length, path)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     for row in rows:
         try:
             store.add(*row)
-        except OlfcError:
-            pass
+        except OlfcError as exc:
+            _one_line(exc)
     again = TransitionStore(store.c_length, path)
     assert len(again) == len(store)
     b = again.batch()
@@ -117,7 +128,8 @@ def test_a_corrupt_store_file_loads_what_is_valid_or_raises_an_olfc_error(tmp_pa
         warnings.simplefilter("ignore")
         try:
             store = TransitionStore(0.1, path)
-        except OlfcError:
+        except OlfcError as exc:
+            _one_line(exc)
             return
         assert len(store) >= 2  # both complete samples around the garbage are kept
         assert _finite(store.batch().theta) and _finite(store.batch().delta_length)
@@ -149,7 +161,8 @@ def test_a_corrupt_store_file_loads_what_is_valid_or_raises_an_olfc_error(tmp_pa
 def test_sim_arm_config_accepts_only_valid_values(values):
     try:
         cfg = SimArmConfig(**values)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     for v in (cfg.torso_bend_deg, cfg.payload_kg, cfg.timestep_s, cfg.tension_limit_N, *cfg.joint_friction_Nm):
         assert math.isfinite(v)
@@ -161,7 +174,8 @@ def test_sim_arm_config_accepts_only_valid_values(values):
 def test_wire_law_is_valid_or_an_olfc_error(k1, k2, x):
     try:
         law = WireLaw(k1, k2)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert _finite(law.tension(x)) and np.all(law.tension(x) >= 0)
     assert _finite(law.elongation(np.abs(x) * 1e4))
@@ -172,7 +186,8 @@ def test_wire_law_is_valid_or_an_olfc_error(k1, k2, x):
 def test_parse_target_deg_text(text):
     try:
         out = parse_target_deg(text)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert out.shape == (5,) and _finite(out)
 
@@ -213,7 +228,8 @@ def test_calibration_dicts_with_random_fields(mutation):
     _set(d, mutation[0], mutation[1])
     try:
         cal = calibration_from_dict(d)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert 0 <= cal.camera.cx <= cal.camera.width and cal.markers.desk_marker_id not in cal.markers.hand_board.ids
 
@@ -243,7 +259,8 @@ def test_corrupt_checkpoint_files_are_checkpoint_errors(tmp_path_factory, checkp
     victim.write_bytes(raw[: min(cut, len(raw) - 1)] + junk)
     try:
         model, _ = load_network(folder / "a.pt", "A")
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     import torch
 
@@ -264,7 +281,8 @@ def test_checkpoint_metadata_with_random_fields(tmp_path_factory, checkpoint, ke
 
     try:
         net = load_transition_network(folder / "a.pt", "A")
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert _finite(net.delta_length(np.zeros(5), np.zeros(5)))
 
@@ -283,7 +301,8 @@ def test_body_commands_move_validly_or_raise_an_olfc_error(arm, offset, duration
         target = offset
     try:
         state = arm.command(target, duration=duration, settle=False)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     assert _finite(state.theta) and _finite(state.tension) and np.all(state.tension >= 0)
 
@@ -314,7 +333,8 @@ def test_learning_and_protocol_configs_accept_only_valid_values(data):
     fields = data.draw(st.dictionaries(st.sampled_from(_CONFIG_FIELDS[name]), anything, max_size=2))
     try:
         cfg = classes[name](**fields)
-    except OlfcError:
+    except OlfcError as exc:
+        _one_line(exc)
         return
     for value in vars(cfg).values():
         if isinstance(value, float):
@@ -335,6 +355,6 @@ def test_online_learner_keeps_finite_weights_or_raises_an_olfc_error(geo, sample
     for s in samples:
         try:
             learner.observe(*s)
-        except OlfcError:
-            pass
+        except OlfcError as exc:
+            _one_line(exc)
     assert all(torch.isfinite(p).all() for p in net.mlp.parameters())

@@ -225,3 +225,11 @@ def test_calibration_save_into_a_missing_folder_is_a_calibration_error(tmp_path)
 
     with pytest.raises(CalibrationError, match="cannot write"):
         save_calibration(tmp_path / "missing" / "c.json", _cal())
+
+
+def test_package_errors_print_as_one_bounded_line(geo):
+    with pytest.raises(OlfcError) as info:
+        geo.lengths(np.full((40, 5), np.nan))
+    text = str(info.value)
+    assert "\n" not in text and len(text) <= OlfcError.MAX_MESSAGE_CHARS and text.endswith("...")
+    assert str(OlfcError("a\n  b")) == "a b"
