@@ -195,7 +195,7 @@ def run_episode(
     theta_ref = check_theta_ref(theta_ref, body.joint_limits)
     start = check_theta_ref(start, body.joint_limits, "start")
     guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
-    health = None if config.health is None else BodyHealthMonitor(config.health)
+    health = None if config.health is None else BodyHealthMonitor(config.health, body.length_range)
     controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:

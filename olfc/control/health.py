@@ -3,11 +3,12 @@
 Watched through the body interface only (the states before and after each guarded command):
 
 - a muscle does not respond: since its tension last rose, it has been wound (its motor length
-  shortened) by at least `wind_m` in net and its tension has not risen by `rise_N`. A healthy wire
-  wound that far either tightens (tens of N per mm) or stops at the tension limit; only a muscle
-  with no stiffness, a broken wire or a dead load cell stays put. A slack wire is wound through its
-  slack first, so `wind_m` is larger than the slack any posture leaves (the motor travel allows
-  50 mm beyond the longest path).
+  shortened) by at least `wind_m` in net, or by at least `end_wind_m` onto the short end of its motor
+  travel, and its tension has not risen by `rise_N`. A healthy wire wound that far either tightens
+  (tens of N per mm) or stops at the tension limit, and the short end of the travel is where the
+  wire carries the tension limit in every posture; only a muscle with no stiffness, a broken wire or
+  a dead load cell stays put. A slack wire is wound through its slack first, so `wind_m` is larger
+  than the slack any posture leaves (the motor travel allows 50 mm beyond the longest path).
 - a joint does not follow: for `stuck_commands` commands in a row of at least `command_m` each, a
   joint at least `error_rad` away from θ_ref moved less than `move_rad` in all. Friction holds a
   joint against small commands near its target, not against many large ones far from it.
@@ -33,6 +34,7 @@ class HealthConfig:
 
     Attributes:
         wind_m: net winding of a muscle without a tension rise that counts as no response [m].
+        end_wind_m: the same, for a muscle wound onto the short end of its motor travel [m].
         rise_N: tension rise that counts as a response [N].
         stuck_commands: consecutive large commands a far joint may stay still for.
         command_m: ‖Δl‖₂ of a command that counts as large [m].
@@ -41,6 +43,7 @@ class HealthConfig:
     """
 
     wind_m: float = 0.08
+    end_wind_m: float = 0.005
     rise_N: float = 2.0
     stuck_commands: int = 4
     command_m: float = 0.005
@@ -48,7 +51,7 @@ class HealthConfig:
     move_rad: float = float(np.deg2rad(0.5))
 
     def __post_init__(self) -> None:
-        for name in ("wind_m", "rise_N", "command_m", "error_rad", "move_rad"):
+        for name in ("wind_m", "end_wind_m", "rise_N", "command_m", "error_rad", "move_rad"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
                 raise ConfigError(f"HealthConfig.{name} must be a finite number > 0, got {value!r}")
@@ -61,10 +64,15 @@ class BodyHealthMonitor:
 
     Args:
         config: thresholds; call `reset` (or make a new monitor) at the start of every episode.
+        length_range: the body's motor travel [m], (10, 2) (`MusculoskeletalBody.length_range`); None: the
+            short-end rule is off.
     """
 
-    def __init__(self, config: HealthConfig = HealthConfig()) -> None:
+    _END_TOLERANCE_M = 0.001
+
+    def __init__(self, config: HealthConfig = HealthConfig(), length_range: np.ndarray | None = None) -> None:
         self.config = config
+        self.length_lo = None if length_range is None else np.asarray(length_range, dtype=float)[:, 0]
         self.reset()
 
     def __repr__(self) -> str:
@@ -92,7 +100,10 @@ class BodyHealthMonitor:
         self._anchor_length = np.where(reset, after.length_ref, self._anchor_length)
         self._anchor_tension = np.where(reset, after.tension, np.minimum(self._anchor_tension, after.tension))
         wound = self._anchor_length - after.length_ref
-        dead = np.flatnonzero(wound >= c.wind_m)
+        too_far = wound >= c.wind_m
+        if self.length_lo is not None:
+            too_far |= (after.length_ref <= self.length_lo + self._END_TOLERANCE_M) & (wound >= c.end_wind_m)
+        dead = np.flatnonzero(too_far)
         if dead.size == 0:
             return ""
         i = int(dead[np.argmax(wound[dead])])

@@ -336,9 +336,13 @@ class SimulatedArm:
         return self.data.qpos[self._joint_qpos].copy()
 
     def true_tension(self) -> np.ndarray:
-        """Muscle tensions [N], (10,), without sensor noise."""
-        elong = self.data.ten_length[self._tendon_ids] - self._motor
-        return self.config.wire.tension(elong)
+        """Muscle tensions [N], (10,), without sensor noise: the wire law with the stiffness the physics uses
+        (`model.tendon_stiffness`, `tendon_stiffnesspoly`), so a muscle whose stiffness is changed in the model
+        (a fault) also reads differently."""
+        x = np.maximum(self.data.ten_length[self._tendon_ids] - self._motor, 0.0)
+        k1 = self.model.tendon_stiffness[self._tendon_ids]
+        k2 = self.model.tendon_stiffnesspoly[self._tendon_ids, 0]
+        return k1 * x + k2 * x * x
 
     def path_lengths(self, theta: np.ndarray) -> np.ndarray:
         """Muscle path lengths of the true body [m], (N, 10), at postures `theta` [rad], (N, 5).

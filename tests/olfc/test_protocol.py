@@ -156,3 +156,20 @@ def test_a_healthy_simulated_arm_is_not_flagged(arm, geo):
     cfg = ProtocolConfig(n_trial_max=3, command_duration_s=1.0)
     ep = run_episode(arm, GeometricFeedback(geo), THETA_REF, start, geo.motor_lengths, cfg)
     assert ep.stopped_at_trial is None, ep.stop_reason
+
+
+def test_a_muscle_without_stiffness_stops_an_episode_on_the_simulated_arm(geo):
+    """The biceps loses its stiffness (a fault in the physics): its load cell reads 0 N while the controller
+    winds it, and the episode stops naming it instead of running on 60° from the target."""
+    from olfc.control import GeometricFeedback
+    from olfc.sim import SimArmConfig, SimulatedArm
+
+    arm = SimulatedArm(SimArmConfig(), seed=0)
+    tendon = arm.model.tendon("biceps").id
+    arm.model.tendon_stiffness[tendon], arm.model.tendon_stiffnesspoly[tendon] = 1e-3, 0.0
+    arm.reset()
+    start = np.deg2rad([10, -10, 10, -30, 10])
+    ep = run_episode(arm, GeometricFeedback(geo), THETA_REF, start, geo.motor_lengths, ProtocolConfig(n_trial_max=6))
+    assert ep.stopped_at_trial is not None and ep.stopped_at_trial <= 3
+    assert ep.stopped_muscle == "biceps" and "muscle 'biceps' does not respond" in ep.stop_reason
+    assert ep.error_deg[-1] > 50.0  # the fault is real: the arm is far from its target when it stops
