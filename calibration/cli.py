@@ -31,6 +31,7 @@ from calibration.files import (
 from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
+from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
 
 __all__ = ["CalibrateConfig", "main", "run_calibration"]
 
@@ -49,6 +50,10 @@ class CalibrateConfig:
     postures: int = 30
 
     def __post_init__(self) -> None:
+        for name in ("seed", "body_seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise CalibrationError(f"--{name.replace('_', '-')} must be an integer >= 0, got {value!r}")
         if self.views < 10:
             raise CalibrationError(f"--views must be >= 10 (intrinsics need 10 ChArUco views), got {self.views}")
         if self.postures < 3:
@@ -231,14 +236,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point; bad input gives a one-line error and exit code 2."""
+    """Console entry point: exit 0 done, 1 the calibration failed (reason on stderr and in metrics.json),
+    2 bad input (one-line error before any work)."""
     args = build_parser().parse_args(argv)
     try:
         config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
-        m = run_calibration(config, args.out)
+        prepare_dir(args.out, "--out")
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-calibrate: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    try:
+        m = run_calibration(config, args.out)
+    except (OlfcError, ValueError, OSError) as exc:
+        print(f"stamp-calibrate: failed: {exc}", file=sys.stderr)
+        try:
+            write_status(args.out, "failed", str(exc))
+        except OlfcError as write_exc:
+            print(f"stamp-calibrate: {write_exc}", file=sys.stderr)
+        return EXIT_FAILED
     i, e, h = m["intrinsics"], m["extrinsics"], m["hand_marker"]
     print(
         f"intrinsics: fx {i['fx_rel_error'] * 100:.3f} %, fy {i['fy_rel_error'] * 100:.3f} %, "

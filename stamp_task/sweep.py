@@ -24,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
+from olfc.outputs import EXIT_BAD_INPUT, prepare_dir, write_text_atomic
 
 __all__ = ["curve_summary", "summarise_run", "sweep_main"]
 
@@ -134,6 +135,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
         TaskConfig,
         run_task,
     )
+    from stamp_task.outcome import failed
 
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
@@ -167,6 +169,11 @@ def sweep_main(argv: list[str] | None = None) -> int:
             for o in offsets
             for s in seeds
         ]
+        prepare_dir(args.out, "--out")
+    except (OlfcError, ValueError, OSError) as exc:
+        print(f"stamp-sweep: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
         rows, curves = [], []
         for cfg in tqdm(configs, desc="stamp sweep"):
             cal_dir = args.out / f"calibration_body{cfg.body_seed}"
@@ -185,8 +192,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 | summarise_run(m)
             )
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-sweep: error: {exc}", file=sys.stderr)
-        return 2
+        return failed("stamp-sweep", args.out, exc)
     keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "seed", "aborted", "imprint_goal_met")]
     imprint = _imprint_errors(rows)
     summary = {
@@ -205,8 +211,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
         "config": vars(args) | {"out": str(args.out)},
         "runtime_s": time.perf_counter() - t0,
     }
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(args.out / "metrics.json", json.dumps(summary, indent=2))
     _plot(rows, args.out / "sweep.png", learning=not args.no_learning)
     med = summary["median"]
     print(

@@ -134,3 +134,44 @@ def test_estimate_with_no_valid_frame_exits_1(tmp_path, capsys, monkeypatch):
     assert cli.estimate_main(["--out", str(tmp_path), "--postures", "4"]) == 1
     assert "failed: no valid frame in 4 commanded postures" in capsys.readouterr().err
     assert _status(tmp_path)["status"] == "failed"
+
+
+def test_calibrate_exit_codes(tmp_path, capsys, monkeypatch):
+    import calibration.cli as cal_cli
+    from olfc.errors import OlfcError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(cal_cli, "run_calibration", lambda *a: pytest.fail("ran with bad input"))
+    assert cal_cli.main(["--out", str(blocker)]) == 2
+    assert cal_cli.main(["--out", str(tmp_path / "o"), "--seed", "-1"]) == 2
+    assert "--seed must be an integer >= 0" in capsys.readouterr().err
+
+    def fail(config, out_dir):
+        raise OlfcError("the ChArUco board was seen in 3 views")
+
+    monkeypatch.setattr(cal_cli, "run_calibration", fail)
+    assert cal_cli.main(["--out", str(tmp_path / "o")]) == 1
+    assert "failed: the ChArUco board was seen in 3 views" in capsys.readouterr().err
+    assert _status(tmp_path / "o")["status"] == "failed"
+
+
+def test_sweep_exit_codes(tmp_path, capsys, monkeypatch):
+    from olfc.errors import OlfcError
+    from stamp_task.sweep import sweep_main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert sweep_main(["--out", str(blocker / "sweep")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+    def fail(*args, **kwargs):
+        raise OlfcError("the desk marker (id 0) is not visible")
+
+    monkeypatch.setattr("calibration.cli.run_calibration", lambda config, out_dir: None)
+    monkeypatch.setattr(cli, "run_task", fail)
+    out = tmp_path / "sweep"
+    (out / "calibration_body0").mkdir(parents=True)
+    assert sweep_main(["--out", str(out), "--body-seeds", "0", "--marker-offsets-mm", "0"]) == 1
+    assert "stamp-sweep: failed: the desk marker" in capsys.readouterr().err
+    assert _status(out)["status"] == "failed"
