@@ -81,14 +81,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Integer options that count something that must exist (>= 1); every other integer option is >= 0.
+_AT_LEAST_ONE = {
+    "cycles",
+    "design_error_postures",
+    "self_body_samples",
+    "pretrain_samples",
+    "pretrain_epochs",
+    "n_eval",
+    "n_rand_max",
+    "n_targets",
+    "calls",
+}
+
+
 def check_fields(config) -> None:
-    """Checks every generated option shares: seeds are integers >= 0, floats are finite (`ConfigError`)."""
+    """Checks every generated option shares (`ConfigError`): integers are >= 0 (counts that must exist >= 1),
+    floats are finite, noise levels >= 0."""
     for f in dataclasses.fields(config):
         value, flag = getattr(config, f.name), "--" + f.name.replace("_", "-")
-        if f.name.endswith("seed") and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-            raise ConfigError(f"{flag} must be an integer >= 0, got {value!r}")
+        if isinstance(value, int) and not isinstance(value, bool):
+            least = 1 if f.name in _AT_LEAST_ONE else 0
+            if value < least:
+                raise ConfigError(f"{flag} must be an integer >= {least}, got {value!r}")
         if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"{flag} must be a finite number, got {value!r}")
+        if "noise" in f.name and isinstance(value, float) and value < 0:
+            raise ConfigError(f"{flag} must be >= 0, got {value!r}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -358,3 +358,45 @@ def test_online_learner_keeps_finite_weights_or_raises_an_olfc_error(geo, sample
         except OlfcError as exc:
             _one_line(exc)
     assert all(torch.isfinite(p).all() for p in net.mlp.parameters())
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_experiment_cli_options_give_exit_0_or_2(data, tmp_path_factory):
+    """Random option values for every experiment: the run (stubbed) starts only with a valid config, and bad
+    values end with exit code 2, never a traceback."""
+    import dataclasses
+
+    from olfc.experiments import cli
+
+    name = data.draw(st.sampled_from(sorted(cli.EXPERIMENTS)))
+    config_cls, _, desc = cli.EXPERIMENTS[name]
+    fields = [f for f in dataclasses.fields(config_cls) if f.name != "cache_dir"]
+    chosen = data.draw(st.lists(st.sampled_from(fields), max_size=2, unique_by=lambda f: f.name))
+    value = st.one_of(
+        st.sampled_from(["-1", "0", "nan", "inf", "-inf", "1e12", "abc", "", "3", "0.5", "30,-30,30,-60,30"]),
+        st.integers(-5, 50).map(str),
+    )
+    argv = [name, "--out", str(tmp_path_factory.mktemp("out")), "--cache-dir", str(tmp_path_factory.mktemp("c"))]
+    for f in chosen:
+        flag = "--" + f.name.replace("_", "-")
+        if f.type in (bool, "bool"):
+            argv.append(flag if data.draw(st.booleans()) else "--no-" + flag[2:])
+        else:
+            argv += [flag, data.draw(value)]
+    ran = []
+    original = cli.EXPERIMENTS[name]
+    cli.EXPERIMENTS[name] = (config_cls, lambda config, out, progress=True: ran.append(config) or {}, desc)
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:  # argparse: a value of the wrong type
+        code = exc.code
+    finally:
+        cli.EXPERIMENTS[name] = original
+    assert code in (0, 2)
+    assert (code == 0) == bool(ran)
+    for config in ran:  # what reached the run is a valid config
+        for f in dataclasses.fields(config):
+            value = getattr(config, f.name)
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                assert math.isfinite(value) and (isinstance(value, float) or value >= 0)
