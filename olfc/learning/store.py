@@ -184,7 +184,7 @@ class TransitionStore:
         for n, raw in enumerate(complete, 1):
             if raw.strip():
                 self._load_line(n, raw)
-        if tail.strip():
+        if tail:  # any byte after the last newline, even whitespace, would join the next sample's line
             self._repair_tail(len(complete) + 1, tail, len(data) - len(tail))
 
     def _parse(self, raw: bytes) -> dict | None:
@@ -235,6 +235,10 @@ class TransitionStore:
         """Keep a last line that is a whole sample without its newline; cut anything else off the file."""
         obj = self._parse(tail)
         row = self._sample(obj)
+        if n == 1 and obj is not None and _HEADER_KEY in obj:  # a header without its newline
+            self._check_header(obj)
+            self._write("\n")
+            return
         try:
             if row is not None:
                 self._write("\n")
@@ -246,5 +250,6 @@ class TransitionStore:
             os.truncate(self.path, offset)
         except OSError as exc:
             raise StoreError(f"cannot repair the cut-off last line of {self.path}: {exc}") from exc
-        self.dropped_lines += 1
-        self._warn(f"{self.path}:{n}: cut-off last line removed ({len(tail)} bytes)")
+        if tail.strip():  # whitespace after the last newline is no sample: removed without a word
+            self.dropped_lines += 1
+            self._warn(f"{self.path}:{n}: cut-off last line removed ({len(tail)} bytes)")

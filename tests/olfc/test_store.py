@@ -194,3 +194,24 @@ def test_benchmark_command_prints_one_line_per_size(capsys):
     assert out[0].startswith("store      20 samples: online update") and out[1].startswith("store     200 samples")
     assert out[2].startswith("ratio 200 / 20 samples: ")
     assert main(["0"]) == 2
+
+
+@pytest.mark.parametrize("tail", [b"\x0b", b" ", b"\t\x0c"])
+def test_whitespace_after_the_last_newline_is_cut_before_the_next_write(tmp_path, rng, tail):
+    path = tmp_path / "store.jsonl"
+    _fill(path, rng, 2)
+    path.write_bytes(path.read_bytes() + tail)
+    store = TransitionStore(0.1, path)
+    assert store.add(*_sample(rng))
+    again = TransitionStore(0.1, path)
+    assert len(again) == 3 and again.corrupt_lines == []
+
+
+def test_a_header_without_its_newline_stays_a_header(tmp_path, rng):
+    path = tmp_path / "store.jsonl"
+    TransitionStore(0.1, path)
+    path.write_text(path.read_text().rstrip("\n"))
+    store = TransitionStore(0.1, path)
+    assert store.add(*_sample(rng))
+    again = TransitionStore(0.1, path)
+    assert len(again) == 1 and again.corrupt_lines == [] and json.loads(_lines(path)[0])["olfc_transition_store"] == 1
