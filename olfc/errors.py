@@ -7,15 +7,30 @@ the expected form and, where there are any, the valid choices.
 from __future__ import annotations
 
 __all__ = [
+    "BodyHealthError",
     "ConfigError",
     "InvalidCommandError",
+    "InvalidInputError",
+    "InvalidTargetError",
     "OlfcError",
     "TensionLimitError",
 ]
 
 
 class OlfcError(Exception):
-    """Root of every error raised on purpose by `olfc`."""
+    """Root of every error raised on purpose by `olfc`.
+
+    Its text is always one line (whitespace and line breaks of the message, e.g. of an array's repr,
+    collapse to single spaces) of at most `MAX_MESSAGE_CHARS` characters, so a command-line tool can print
+    it as its one-line error.
+    """
+
+    MAX_MESSAGE_CHARS = 600
+
+    def __str__(self) -> str:
+        text = " ".join(super().__str__().split())
+        limit = self.MAX_MESSAGE_CHARS
+        return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ConfigError(OlfcError, ValueError):
@@ -24,6 +39,18 @@ class ConfigError(OlfcError, ValueError):
 
 class InvalidCommandError(OlfcError, ValueError):
     """A body command was rejected before anything moved (NaN/inf, wrong shape, out of range)."""
+
+
+class InvalidInputError(OlfcError, ValueError):
+    """An argument has the wrong type or shape, or holds NaN/inf."""
+
+
+class InvalidTargetError(ConfigError):
+    """A target posture θ_ref is not a finite (5,) vector inside the joint limits."""
+
+
+class BodyHealthError(OlfcError):
+    """The body stopped behaving like a healthy body (a muscle does not respond, a joint does not follow)."""
 
 
 class TensionLimitError(OlfcError):

@@ -18,10 +18,12 @@ from typing import Protocol
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES, BodyState, MusculoskeletalBody
-from olfc.control.base import FeedbackController
+from olfc.body import BodyState, MusculoskeletalBody
+from olfc.control.base import FeedbackController, check_theta_ref
+from olfc.control.health import BodyHealthMonitor, HealthConfig
 from olfc.control.safety import SafetyGuard
 from olfc.errors import ConfigError, OlfcError, TensionLimitError
+from olfc.validation import check_int, check_number
 
 __all__ = [
     "START_RANGE_DEG",
@@ -65,6 +67,8 @@ class ProtocolConfig:
         c_length_m: clip of ‖Δl‖₂ [m] (paper C_length = 100 mm).
         soft_tension_N: no further winding of a muscle above this tension [N] (None: off, the paper).
         start_range_deg: box of random starts [deg], (5, 2).
+        health: body-health check that stops an episode when a muscle does not respond or a joint does
+            not follow (`olfc.control.health`); None: off.
     """
 
     n_trial_max: int = 10
@@ -74,10 +78,16 @@ class ProtocolConfig:
     c_length_m: float = 0.1
     soft_tension_N: float | None = None
     start_range_deg: np.ndarray = field(default_factory=lambda: START_RANGE_DEG.copy())
+    health: HealthConfig | None = field(default_factory=HealthConfig)
 
     def __post_init__(self) -> None:
-        if self.n_trial_max < 0 or self.n_rand_max < 1:
-            raise ConfigError("n_trial_max must be >= 0 and n_rand_max >= 1")
+        check_int("ProtocolConfig", "n_trial_max", self.n_trial_max, 0)
+        check_int("ProtocolConfig", "n_rand_max", self.n_rand_max, 1)
+        check_number("ProtocolConfig", "f_const_N", self.f_const_N, 0.0)
+        check_number("ProtocolConfig", "command_duration_s", self.command_duration_s, 0.0, 600.0, open_lo=True)
+        check_number("ProtocolConfig", "c_length_m", self.c_length_m, 0.0, 1.0, open_lo=True)
+        if self.soft_tension_N is not None:
+            check_number("ProtocolConfig", "soft_tension_N", self.soft_tension_N, 0.0, open_lo=True)
 
 
 @dataclass(frozen=True)
@@ -158,16 +168,8 @@ def parse_target_deg(text: str) -> np.ndarray:
 
 
 def validate_target(theta_ref: np.ndarray, joint_limits: np.ndarray) -> np.ndarray:
-    """Check θ_ref [rad] against the joint limits [rad], (5, 2); the error names the joint."""
-    theta_ref = np.asarray(theta_ref, dtype=float)
-    for j, name in enumerate(JOINT_NAMES):
-        lo, hi = joint_limits[j]
-        if not lo <= theta_ref[j] <= hi:
-            raise ConfigError(
-                f"target {name} = {np.rad2deg(theta_ref[j]):.1f} deg is outside the joint limits "
-                f"[{np.rad2deg(lo):.1f}, {np.rad2deg(hi):.1f}] deg"
-            )
-    return theta_ref
+    """Check θ_ref [rad], a finite (5,) vector, against the joint limits [rad], (5, 2); the error names the joint."""
+    return check_theta_ref(theta_ref, joint_limits, name="target")
 
 
 def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray = START_RANGE_DEG) -> np.ndarray:
@@ -200,7 +202,10 @@ def run_episode(
     `feedforward(θ) -> l_ref` gives the N_trial = 0 move (None: trial 0 is the start itself);
     `start_feedforward` reaches the start posture (default: `feedforward`).
     """
+    theta_ref = check_theta_ref(theta_ref, body.joint_limits)
+    start = check_theta_ref(start, body.joint_limits, "start")
     guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
+    health = None if config.health is None else BodyHealthMonitor(config.health, body.length_range)
     controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:
@@ -225,11 +230,19 @@ def run_episode(
             continue
         state_before = state
         theta_before, tension_before = _theta(state), state.tension
-        outcome = guard.execute(body, state, controller.delta_length(state, theta_ref), config.command_duration_s)
+        delta = controller.delta_length(state, theta_ref)
+        outcome = guard.execute(body, state, delta, config.command_duration_s, theta_ref=theta_ref)
         state = outcome.state
         peak = max(peak, float(state.tension.max()))
+        sick = (
+            ""
+            if outcome.stopped or health is None
+            else health.observe(records[-1], state, outcome.executed_delta, theta_ref)
+        )
         if outcome.stopped:
             stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
+        elif sick:
+            stop = (trial, sick, health.muscle)
         elif learner is not None and hasattr(learner, "observe_states"):
             learner.observe_states(state_before, state, outcome.executed_delta)
         elif learner is not None:

@@ -12,22 +12,34 @@ from pathlib import Path
 import mujoco
 
 from olfc.body import MUSCLE_NAMES
+from olfc.errors import OlfcError
 
-__all__ = ["DESIGN_MJCF", "joint_names", "muscle_routes"]
+__all__ = ["DESIGN_MJCF", "joint_names", "load_design", "muscle_routes"]
 
 #: Path of the design (nominal) MJCF shipped as package data.
 DESIGN_MJCF: Path = Path(str(resources.files("olfc.design") / "left_arm.xml"))
 
 
+def load_design(design: Path = DESIGN_MJCF) -> mujoco.MjModel:
+    """The compiled design MJCF; `OlfcError` naming the file when it is missing or broken."""
+    design = Path(design)
+    if not design.is_file():
+        raise OlfcError(f"design MJCF {design} does not exist")
+    try:
+        return mujoco.MjModel.from_xml_path(str(design))
+    except (ValueError, OSError) as exc:
+        raise OlfcError(f"design MJCF {design} cannot be loaded: {str(exc).splitlines()[0]}") from exc
+
+
 def joint_names(design: Path = DESIGN_MJCF) -> tuple[str, ...]:
     """Names of the design's joints in MJCF order."""
-    model = mujoco.MjModel.from_xml_path(str(design))
+    model = load_design(design)
     return tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt))
 
 
 def muscle_routes(design: Path = DESIGN_MJCF) -> dict[str, list[str]]:
     """Site names of each muscle's route in the design MJCF, origin first (wrap geoms dropped)."""
-    model = mujoco.MjModel.from_xml_path(str(design))
+    model = load_design(design)
     routes: dict[str, list[str]] = {}
     for name in MUSCLE_NAMES:
         t = model.tendon(name).id

@@ -23,6 +23,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from olfc.outputs import write_text_atomic
+
 __all__ = ["plt", "provenance", "save_figure", "to_jsonable", "write_metrics"]
 
 #: Distributions whose versions a result depends on: key in `provenance()["packages"]` → distribution name.
@@ -96,7 +98,8 @@ def provenance() -> dict:
 
 
 def write_metrics(out_dir: Path, metrics: dict) -> Path:
-    """Write `metrics.json` into `out_dir` (created if missing) with a `provenance` block; returns its path.
+    """Write `metrics.json` into `out_dir` (created if missing) with a `provenance` block, atomically;
+    returns its path.
 
     The file is strict JSON: numpy values are converted and non-finite floats become null. `metrics` itself
     is not changed; a `provenance` key it already has is kept.
@@ -105,8 +108,7 @@ def write_metrics(out_dir: Path, metrics: dict) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "metrics.json"
     data = to_jsonable({**metrics, "provenance": metrics.get("provenance", provenance())})
-    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    return path
+    return write_text_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def save_figure(fig: plt.Figure, out_dir: Path, name: str) -> Path:

@@ -17,6 +17,7 @@ import torch
 
 from olfc.body import JOINT_LIMITS_DEG
 from olfc.geometric import GeometricModel
+from olfc.networks.checkpoint import load_cached
 from olfc.networks.mlp import fit
 from olfc.networks.transition import (
     TransitionBatch,
@@ -26,6 +27,7 @@ from olfc.networks.transition import (
     load_transition_network,
 )
 from olfc.protocol import START_RANGE_DEG
+from olfc.validation import check_int, check_number, check_range_pair, check_sizes
 
 __all__ = ["PretrainConfig", "geometric_transitions", "make_network", "pretrained_network"]
 
@@ -52,6 +54,16 @@ class PretrainConfig:
     tension_range_N: tuple[float, float] = (0.0, 300.0)
     hidden: tuple[int, ...] = (40, 20, 20)
     online_lr: float = 3e-3
+
+    def __post_init__(self) -> None:
+        check_int("PretrainConfig", "samples", self.samples, 1)
+        check_int("PretrainConfig", "epochs", self.epochs, 1)
+        check_int("PretrainConfig", "batch_size", self.batch_size, 1)
+        for name in ("lr", "online_lr", "sigma_rad"):
+            check_number("PretrainConfig", name, getattr(self, name), 0.0, 10.0, open_lo=True)
+        check_number("PretrainConfig", "margin_deg", self.margin_deg, 0.0, 90.0)
+        check_range_pair("PretrainConfig", "tension_range_N", self.tension_range_N, 0.0)
+        check_sizes("PretrainConfig", "hidden", self.hidden)
 
 
 def geometric_transitions(geo: GeometricModel, n: int, config: PretrainConfig, seed: int) -> TransitionBatch:
@@ -103,8 +115,9 @@ def pretrained_network(
         design = hashlib.sha256(geo.design.read_bytes()).hexdigest()
         tag = repr((variant, asdict(config), seed, design, torch.get_num_threads(), "seeded-init"))
         cache = Path(cache_dir) / f"pretrained_{variant}_{hashlib.sha256(tag.encode()).hexdigest()[:12]}.pt"
-        if cache.is_file():
-            return load_transition_network(cache, net.kind, config.online_lr)
+        cached = load_cached(cache, lambda p: load_transition_network(p, net.kind, config.online_lr))
+        if cached is not None:
+            return cached
     data = geometric_transitions(geo, config.samples, config, seed)
     x, y = net.inputs_targets(data)
     net.mlp.set_scaling(x, y)

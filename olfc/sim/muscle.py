@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from olfc.errors import ConfigError
+
 __all__ = ["WireLaw"]
 
 
@@ -26,6 +28,16 @@ class WireLaw:
 
     k1: float = 4000.0
     k2: float = 2.5e6
+
+    def __post_init__(self) -> None:
+        for name in ("k1", "k2"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
+                raise ConfigError(f"WireLaw.{name} must be a finite number, got {value!r}")
+        if not (0 <= self.k1 <= 1e9 and 0 < self.k2 <= 1e12):
+            raise ConfigError(
+                f"WireLaw needs 0 <= k1 <= 1e9 N/m and 0 < k2 <= 1e12 N/m², got k1={self.k1}, k2={self.k2}"
+            )
 
     def tension(self, elongation: np.ndarray) -> np.ndarray:
         """Tension [N] from elongation [m] (any shape); zero where the wire is slack (x ≤ 0)."""
