@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= runs
 
-.PHONY: demo experiments test setup lint clean
+.PHONY: demo experiments benchmark docs test setup lint clean
 
 setup: $(VENV)/.installed
 
@@ -21,7 +21,16 @@ demo: setup
 
 experiments: setup
 	$(BIN)/stamp-task --out $(OUT)/stamp_task
-	$(BIN)/olfc-experiment all --out $(OUT)/all --stamp-metrics $(OUT)/stamp_task/metrics.json
+	$(BIN)/olfc-experiment benchmark --out $(OUT)/benchmark
+	$(BIN)/olfc-experiment all --out $(OUT)/all --stamp-metrics $(OUT)/stamp_task/metrics.json \
+		--benchmark-metrics $(OUT)/benchmark/metrics.json
+
+# The OLFC benchmark (every controller against BFC over bodies and targets) and its docs page.
+benchmark: setup
+	$(BIN)/olfc-experiment benchmark --out $(OUT)/benchmark
+
+docs: setup
+	$(BIN)/python -m olfc.experiments.benchmark_report $(OUT)/benchmark/metrics.json --out docs/benchmark.md
 
 test: setup
 	$(BIN)/ruff check .

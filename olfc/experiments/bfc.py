@@ -111,6 +111,7 @@ def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
             "sensor_fit_after_mm_rms": jmms.sensor_fit_mm_rms,
             "self_body_samples": len(jmms.data.theta),
             "self_body_rejected": jmms.data.rejected,
+            "data_coverage": tension_coverage(jmms.data.tension, proto.f_const_N),
         },
         "target_deg": np.rad2deg(theta_ref),
         "starts_deg": np.rad2deg(starts),
@@ -125,6 +126,29 @@ def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
     _plot(out_dir, results)
     write_metrics(out_dir, metrics)
     return metrics
+
+
+def tension_coverage(tension: np.ndarray, f_const_N: float) -> dict:
+    """How well the self-body data cover the feed-forward query h(θ, f_const) in the tension inputs.
+
+    At rest on a friction body the tensions are far from uniform: some muscles slack, others pulling
+    hard. Returns the median tension [N], the share of slack entries (< 1 N), the share of samples
+    with every muscle within f_const ± 15 N, and the RMS distance [N] from the f_const vector to the
+    nearest sample next to the median nearest-neighbour distance between samples.
+    """
+    f = np.asarray(tension, float)
+    if len(f) < 2:
+        return {}
+    to_query = np.sqrt(np.mean((f - f_const_N) ** 2, axis=1))
+    pair = np.sqrt(np.mean((f[:, None, :] - f[None, :, :]) ** 2, axis=2))
+    np.fill_diagonal(pair, np.inf)
+    return {
+        "median_tension_N": float(np.median(f)),
+        "slack_share": float(np.mean(f < 1.0)),
+        "share_all_within_15N_of_f_const": float(np.mean(np.all(np.abs(f - f_const_N) <= 15.0, axis=1))),
+        "f_const_nearest_sample_rms_N": float(to_query.min()),
+        "sample_nearest_neighbour_rms_N_median": float(np.median(pair.min(axis=1))),
+    }
 
 
 def _first_below(curve: np.ndarray, threshold: float) -> int | None:

@@ -125,3 +125,32 @@ def test_a_tiny_benchmark_writes_the_documented_keys(tmp_path):
     assert m["summary"]["default_learned"] == "band_edge"
     assert m["summary"]["band_edge"]["n_setups"] == 1
     assert (tmp_path / "out" / "benchmark.png").is_file()
+
+
+def test_the_page_states_each_goal_with_its_verdict():
+    """The results page is generated from the metrics: each goal line says met or not met with the figures."""
+    from olfc.experiments.benchmark_report import goal_lines, render_page
+
+    setups = _synthetic()
+    m = {
+        "setups": setups,
+        "summary": summary_table(setups, default_learned="X"),
+        "config": {**BenchmarkConfig().__dict__, "moonshot_episodes": 3},
+        "runtime_s": 60.0,
+    }
+    lines = goal_lines(m)
+    assert lines[0].endswith("**not met**.") and "1 of 2" in lines[0]  # X is worse than BFC on setup 2
+    assert lines[1].endswith("**met**.")
+    assert "ratio 0.71" in lines[2] and lines[2].endswith("**not met**.")  # t2: (2 + 8) / (6 + 8)
+    page = render_page(m)
+    assert "| **X** (default learned) | 1/2 | 2/2 |" in page
+
+
+def test_bfc_data_coverage_measures_the_distance_to_the_feedforward_query():
+    from olfc.experiments.bfc import tension_coverage
+
+    f = np.array([[30.0] * 10, [0.0] * 5 + [100.0] * 5, [30.0] * 9 + [60.0]])
+    c = tension_coverage(f, 30.0)
+    assert c["f_const_nearest_sample_rms_N"] == 0.0
+    assert c["slack_share"] == 5 / 30
+    assert c["share_all_within_15N_of_f_const"] == 1 / 3

@@ -85,4 +85,5 @@ def test_a_completed_run_records_status_done(tmp_path, monkeypatch):
     monkeypatch.setitem(cli.EXPERIMENTS, "hysteresis", (config_cls, quick, desc))
     assert main(["hysteresis", "--out", str(tmp_path / "out"), "--cache-dir", str(tmp_path / "c")]) == 0
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert "packages" in metrics.pop("provenance")
     assert metrics == {"experiment": "hysteresis", "value": 1.5, "status": "done", "status_reason": ""}

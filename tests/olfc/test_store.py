@@ -169,7 +169,8 @@ def test_kill_9_of_a_writer_loses_no_complete_sample(tmp_path):
     for run in range(3):
         proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(path), str(run)])
         start = time.monotonic()
-        while time.monotonic() - start < 30 and (not path.exists() or path.read_bytes().count(b"\n") < 20 * (run + 1)):
+        wanted = 20 * (run + 1) + 1  # complete samples plus the header line
+        while time.monotonic() - start < 30 and (not path.exists() or path.read_bytes().count(b"\n") < wanted):
             time.sleep(0.02)
         time.sleep(float(rng.uniform(0, 0.05)))
         os.kill(proc.pid, signal.SIGKILL)

@@ -137,8 +137,7 @@ def test_estimate_with_no_valid_frame_exits_1(tmp_path, capsys, monkeypatch):
 
 
 def test_calibrate_exit_codes(tmp_path, capsys, monkeypatch):
-    import calibration.cli as cal_cli
-
+    import stamp_task.sim_calibration as cal_cli
     from olfc.errors import OlfcError
 
     blocker = tmp_path / "file"
@@ -169,7 +168,7 @@ def test_sweep_exit_codes(tmp_path, capsys, monkeypatch):
     def fail(*args, **kwargs):
         raise OlfcError("the desk marker (id 0) is not visible")
 
-    monkeypatch.setattr("calibration.cli.run_calibration", lambda config, out_dir: None)
+    monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda config, out_dir: None)
     monkeypatch.setattr(cli, "run_task", fail)
     out = tmp_path / "sweep"
     (out / "calibration_body0").mkdir(parents=True)
