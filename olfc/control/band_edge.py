@@ -59,17 +59,17 @@ class BandEdgeConfig:
 
     tension_nominal_N: float = 40.0
     tension_min_N: float = 3.0
-    tension_max_N: float = 700.0
+    tension_max_N: float = 650.0
     hold_rad: float = np.deg2rad(0.2)
     edge_fraction: float = 1.0
     max_step_m: float = 0.03
     boost_Nm: float = 0.3
     hold_margin: float = 0.5
     budget_N: float = 300.0
-    budget_growth: float = 1.3
+    budget_growth: float = 1.2
     residual_price_N: float = 200.0
     stuck_tension_N: float = 500.0
-    stuck_tension_max_N: float = 700.0
+    stuck_tension_max_N: float = 650.0
     bfc_gains: tuple[float, ...] = (0.5, 1.0, 2.0)
     budget_factors: tuple[float, ...] = (1.0, 1.3)
     tension_price_rad_per_N: float = np.deg2rad(1.0) / 100.0

@@ -4,8 +4,8 @@ For every setup (body seed × target): on a fresh arm per controller, Graph_raw 
 `learn_episodes` starts × 5 trials (learned controllers only), then Graph_ave on `eval_starts`
 other starts × `trials` trials with the learner frozen. Rows: BFC (geometric), the paper's Type A
 and Type B, the variants asked for, the package's default learned controller (`DEFAULT_LEARNED`,
-always run) and the oracle (simulation only: it tries its commands on the true body first; the
-physical limit of one command, never a deployable controller). The default learned controller is
+always run) and the oracle (simulation only: it tries its commands on the true body first; perfect
+one-step foresight, a greedy search and never a deployable controller). The default learned controller is
 also evaluated after only `moonshot_episodes` learning episodes.
 
 Summary per controller (`summary_table`): `never_worse_setups` (setups where mean_deg[k] ≤ BFC's +
@@ -174,7 +174,7 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
         oracle = OracleController(arm, geo, config.oracle_rollouts)
         starts = eval_starts[: config.oracle_starts]
         graph = run_graph(arm, oracle, theta_ref, starts, geo.motor_lengths, eval_proto)
-        rows["oracle"] = _row(graph, {"eval_starts": len(starts), "rollouts": oracle.rollouts, "physical_limit": True})
+        rows["oracle"] = _row(graph, {"eval_starts": len(starts), "rollouts": oracle.rollouts, "simulation_only": True})
     return {
         "body_seed": body_seed,
         "target_deg": np.rad2deg(theta_ref),
@@ -231,7 +231,7 @@ def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
         "experiment": "benchmark",
         "setups": setups,
         "summary": summary_table(setups),
-        "oracle": "simulation only: best of the oracle's rollouts on the true body per step (physical limit)",
+        "oracle": "simulation only: best of the oracle's rollouts on the true body per step (one-step foresight)",
         "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
         "runtime_s": time.perf_counter() - t0,
         "seed": config.seed,

@@ -39,7 +39,7 @@ def summary_rows(m: dict) -> list[str]:
             continue
         label = f"**{name}** (default learned)" if name == s["default_learned"] else name
         if name == "oracle":
-            label = "oracle (simulation only: physical limit)"
+            label = "oracle (simulation only: one-step foresight)"
         mean = row["mean_deg"]
         cells = " | ".join(_curve(mean, k) for k in _TRIALS)
         lines.append(
@@ -110,8 +110,9 @@ def render_page(m: dict, source: str = "runs/benchmark/metrics.json") -> str:
         "Error = ‖θ_ref − θ‖₂ over the five joints after N_trial feedback commands, mean over the evaluation "
         "starts, then over the setups. N_trial = 0 is the geometric feed-forward move (the same for every "
         "controller). The oracle tries its commands on the simulated body before it sends them "
-        f"({c['oracle_rollouts']} rollouts per step, {c['oracle_starts']} starts): it is the limit of what one "
-        "command can do, not a controller a robot could run. `NAME@k` is NAME after only k learning episodes.",
+        f"({c['oracle_rollouts']} rollouts per step, {c['oracle_starts']} starts): perfect one-step foresight, "
+        "a greedy search rather than a proven bound, and not a controller a robot could run. `NAME@k` is NAME "
+        "after only k learning episodes.",
         "",
         "## Goals of the default learned controller",
         "",

@@ -1,12 +1,11 @@
 """The oracle: a simulation-only controller that tries its commands on the true body first.
 
-It marks the physical limit of one quasi-static command from the present state, never a deployable
-controller: before every step it rewinds the simulated arm (`SimulatedArm.snapshot` / `restore`)
-and rolls out up to `n_rollouts` candidate commands on the true body, keeping the best. The
-candidates come from a band-edge planner (`olfc.control.band_edge`) whose band edges and escalation
-are updated from each rollout (the true rest reached, the true tensions), and the basic-feedback
-step. With perfect foresight of the response it shows how close one command can get; it is a search,
-not a proven optimum.
+It shows what perfect one-step foresight gives, never a deployable controller: before every step
+it rewinds the simulated arm (`SimulatedArm.snapshot` / `restore`) and rolls out up to `n_rollouts`
+candidate commands on the true body, keeping the best. The candidates come from a band-edge planner
+(`olfc.control.band_edge`) whose band edges and escalation are updated from each rollout (the true
+rest reached, the true tensions), and the basic-feedback step. It is a greedy search, not a proven
+optimum or bound: it learns nothing across episodes.
 """
 
 from __future__ import annotations
