@@ -18,12 +18,14 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
+from olfc.experiments.cli import join_negative_values
 from olfc.experiments.report import write_metrics
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 from stamp_task.outcome import check_common as _check_common
 from stamp_task.outcome import failed as _failed
 from stamp_task.outcome import goal_missed
+from stamp_task.routine_options import add_routine_options, routine_overrides
 
 __all__ = [
     "EstimateConfig",
@@ -288,11 +290,15 @@ class TaskConfig:
     press: str = "force"
     press_force_n: float = 20.0
     near_paper: str = "placement"
+    routine: tuple = ()  # ((RoutineConfig field, value), ...): the `--routine.<field>` overrides
 
     def __post_init__(self) -> None:
         from olfc.experiments.olfc_common import VARIANTS
+        from stamp_task.routine import RoutineConfig
+        from stamp_task.routine_options import apply_routine_overrides
 
         _check_common(self)
+        apply_routine_overrides(RoutineConfig(), self.routine)
         if self.near_paper not in NEAR_PAPER_MODES:
             raise OlfcError(f"--near-paper must be one of {NEAR_PAPER_MODES}, got {self.near_paper!r}")
         if self.press not in PRESS_MODES:
@@ -365,6 +371,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     from stamp_task.estimation import JointEstimator
     from stamp_task.learning_phase import LearningConfig, run_learning_phase
     from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, RoutineConfig, StampRoutine, VisionSource
+    from stamp_task.routine_options import apply_routine_overrides
     from stamp_task.scene import CAMERA_NAME, DESK_MARKER_SITE, SceneConfig, StampScene
     from stamp_task.targets import StampIK, TargetConfig, stamp_targets
     from stamp_task.truth import true_site_pose, true_T_world_body
@@ -439,6 +446,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         press_force=config.press_force_n,
         **near,
     )
+    routine_cfg = apply_routine_overrides(routine_cfg, config.routine)
 
     handle = None
     if viewer:
@@ -696,9 +704,11 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
-    args = p.parse_args(argv)
+    add_routine_options(p)
+    args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         cfg = TaskConfig(
+            routine=routine_overrides(args),
             seed=args.seed,
             body_seed=args.body_seed,
             width=args.width,

@@ -180,6 +180,11 @@ class RoutineConfig:
     command_duration: float = 3.0
 
     def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if number and not (np.isfinite(value) and value >= 0):
+                raise OlfcError(f"{name} must be a finite number >= 0 (SI units), got {value}")
         if self.approach_steps < 1 or self.descend_max_steps < 1:
             raise OlfcError(
                 f"step limits must be >= 1, got approach {self.approach_steps}, descend {self.descend_max_steps}"

@@ -23,8 +23,10 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
+from olfc.experiments.cli import join_negative_values
 from olfc.experiments.report import write_metrics
 from olfc.outputs import EXIT_BAD_INPUT, prepare_dir
+from stamp_task.routine_options import add_routine_options, routine_overrides
 
 __all__ = ["curve_summary", "summarise_run", "sweep_main"]
 
@@ -125,6 +127,10 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    p.add_argument("--episodes", type=int, default=10, help="learning episodes per run (default 10)")
+    p.add_argument("--trials", type=int, default=5, help="feedback trials per learning episode (default 5)")
+    p.add_argument("--occlude-fraction", type=float, default=0.0, help="fraction of frames with the hand board hidden")
+    p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
     from stamp_task.cli import (
         GIMBAL_HELP,
         NEAR_PAPER_HELP,
@@ -141,7 +147,8 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
-    args = p.parse_args(argv)
+    add_routine_options(p)
+    args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
     t0 = time.perf_counter()
@@ -150,8 +157,10 @@ def sweep_main(argv: list[str] | None = None) -> int:
         seeds = _comma_list(args.seed, int)
         if not bodies or not offsets or not seeds:
             raise OlfcError("--body-seeds, --marker-offsets-mm and --seed must not be empty")
+        routine = routine_overrides(args)
         configs = [
             TaskConfig(
+                routine=routine,
                 seed=s,
                 body_seed=b,
                 marker_offset_mm=o,
@@ -164,6 +173,10 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 near_paper=args.near_paper,
                 width=args.width,
                 height=args.height,
+                episodes=args.episodes,
+                trials=args.trials,
+                occlude_fraction=args.occlude_fraction,
+                joint_sensors=args.joint_sensors,
             )
             for b in bodies
             for o in offsets

@@ -93,12 +93,14 @@ def goal_lines(m: dict) -> list[str]:
     return out
 
 
-def render_page(m: dict, source: str = "runs/benchmark/metrics.json") -> str:
+def render_page(
+    m: dict, source: str = "runs/benchmark/metrics.json", title: str = "Benchmark: learned controllers against BFC"
+) -> str:
     """The whole results page as Markdown."""
     c = m["config"]
     n_setups = len(m["setups"])
     lines = [
-        "# Benchmark: learned controllers against BFC with plain commands",
+        f"# {title} with plain commands",
         "",
         f"Generated from `{source}` by `python -m olfc.experiments.benchmark_report` (`make docs`); "
         "do not edit by hand. Command: `olfc-experiment benchmark --out runs/benchmark` "
@@ -136,10 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Write the benchmark results page from a benchmark metrics.json.")
     parser.add_argument("metrics", type=Path, nargs="?", default=Path("runs/benchmark/metrics.json"))
     parser.add_argument("--out", type=Path, default=Path("docs/benchmark.md"), help="page to write")
+    parser.add_argument("--title", default="Benchmark: learned controllers against BFC", help="page title")
     args = parser.parse_args(argv)
     try:
         m = json.loads(args.metrics.read_text())
-        page = render_page(m, str(args.metrics))
+        page = render_page(m, str(args.metrics), args.title)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         print(f"benchmark_report: error: no benchmark metrics.json at {args.metrics}: {exc}", file=sys.stderr)
         return 2
