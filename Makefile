@@ -31,6 +31,8 @@ benchmark: setup
 
 docs: setup
 	$(BIN)/python -m olfc.experiments.benchmark_report $(OUT)/benchmark/metrics.json --out docs/benchmark.md
+	test ! -f $(OUT)/benchmark_unseen/metrics.json || $(BIN)/python -m olfc.experiments.benchmark_report \
+		$(OUT)/benchmark_unseen/metrics.json --out docs/benchmark_unseen.md --title "Benchmark on other bodies and targets"
 
 test: setup
 	$(BIN)/ruff check .

@@ -103,7 +103,7 @@ def render_page(
         f"# {title} with plain commands",
         "",
         f"Generated from `{source}` by `python -m olfc.experiments.benchmark_report` (`make docs`); "
-        "do not edit by hand. Command: `olfc-experiment benchmark --out runs/benchmark` "
+        f"do not edit by hand. Command: `olfc-experiment benchmark --out {Path(source).parent}` "
         f"(body seeds {c['body_seeds']}, targets {c['targets'] or 'θ_0 and two drawn from the start box'}, "
         f"seed {c['seed']}, {c['learn_episodes']} learning episodes × 5 trials, {c['eval_starts']} evaluation "
         f"starts × {c['trials']} trials, dither {c['dither_deg']}°); {n_setups} setups, runtime "
