@@ -168,6 +168,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{prog}: {write_exc}", file=sys.stderr)
         return EXIT_FAILED
     write_status(args.out, "done", experiment=args.name)
+    if args.name == "benchmark":  # a completed run that misses a goal says so
+        from olfc.experiments.benchmark_report import goal_lines
+
+        for line in goal_lines(to_jsonable(metrics))[:3]:
+            if "not met" in line:
+                print(f"{prog}: goal missed: {line[2:].replace('**', '')}", file=sys.stderr)
     summary = to_jsonable({k: v for k, v in metrics.items() if k not in ("config", "body_config")})
     print(json.dumps(_short(summary), indent=1)[:4000])
     print(f"wrote {args.out}/metrics.json and plots")
