@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{prog}: {write_exc}", file=sys.stderr)
         return EXIT_FAILED
     write_status(args.out, "done", experiment=args.name)
-    if args.name == "benchmark":  # a completed run that misses a goal says so
+    if args.name == "benchmark" and "summary" in metrics:  # a completed run that misses a goal says so
         from olfc.experiments.benchmark_report import goal_lines
 
         for line in goal_lines(to_jsonable(metrics))[:3]:
