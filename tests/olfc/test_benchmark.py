@@ -154,3 +154,12 @@ def test_bfc_data_coverage_measures_the_distance_to_the_feedforward_query():
     assert c["f_const_nearest_sample_rms_N"] == 0.0
     assert c["slack_share"] == 5 / 30
     assert c["share_all_within_15N_of_f_const"] == 1 / 3
+
+
+def test_a_run_without_a_summary_still_exits_0(tmp_path, monkeypatch):
+    """The missed-goal report reads the summary only when the run returned one."""
+    from olfc.experiments import cli
+
+    config_cls, _, desc = cli.EXPERIMENTS["benchmark"]
+    monkeypatch.setitem(cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True: {}, desc))
+    assert cli.main(["benchmark", "--out", str(tmp_path / "o"), "--cache-dir", str(tmp_path / "c")]) == 0
