@@ -111,6 +111,8 @@ class LearnedStatics(BodyStatics):
         self._edge_samples: list[list[list[float]]] = [[[], []] for _ in range(5)]
         self._theta: list[np.ndarray] = []  # rest postures [rad]
         self._corr: list[np.ndarray] = []  # length correction per muscle [m], NaN where slack
+        self._samples_added = 0  # with len(self._theta), identifies the data a cached fit was made from
+        self._fits: dict = {}  # correction fits by (posture, data) key
         self.frozen = False
 
     def __repr__(self) -> str:
@@ -123,11 +125,11 @@ class LearnedStatics(BodyStatics):
         if self.frozen or state.theta is None:
             return
         theta = np.asarray(state.theta, float)
-        corr = self.measured_path(state) - self.geo.motor_lengths(theta)
         if not np.all(np.isfinite(theta)):
             return
         self._theta.append(theta.copy())
-        self._corr.append(corr)
+        self._corr.append(self.measured_path(state) - self.geo.motor_lengths(theta))
+        self._samples_added += 1
         if len(self._theta) > self.config.max_samples:
             self._theta.pop(0)
             self._corr.pop(0)
@@ -174,6 +176,13 @@ class LearnedStatics(BodyStatics):
         path = np.asarray(state.length, float) + self.wire.elongation(state.tension)
         return np.where(taut, path, np.nan)
 
+    def path_now(self, state: BodyState) -> np.ndarray:
+        """Path lengths [m], (10,) at the rest `state`: measured where taut, else the model's (never longer
+        than the motor length, since a slack wire's path is shorter than its motor side)."""
+        measured = self.measured_path(state)
+        modelled = self.predicted_path(np.asarray(state.theta, float))
+        return np.where(np.isfinite(measured), measured, np.minimum(modelled, state.length))
+
     def correction(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Length correction e(θ) [m], (10,), and its slope ∂e/∂θ [m/rad], (10, 5), near θ.
 
@@ -181,6 +190,17 @@ class LearnedStatics(BodyStatics):
         skipped); zero without data.
         """
         theta = np.asarray(theta, float)
+        key = (theta.tobytes(), len(self._theta), self._samples_added)
+        if key in self._fits:  # one step asks for the same posture many times
+            a, B = self._fits[key]
+            return a.copy(), B.copy()
+        a, B = self._fit(theta)
+        if len(self._fits) > 8:
+            self._fits.clear()
+        self._fits[key] = (a, B)
+        return a.copy(), B.copy()
+
+    def _fit(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         a, B = np.zeros(10), np.zeros((10, 5))
         if not self._theta:
             return a, B
@@ -223,9 +243,7 @@ def predict_rest(
     """
     theta0 = np.asarray(state.theta, float)
     G = statics.corrected_jacobian(theta0)  # (10, 5)
-    measured = statics.measured_path(state)
-    modelled = statics.predicted_path(theta0)
-    p0 = np.where(np.isfinite(measured), measured, np.minimum(modelled, state.length))
+    p0 = statics.path_now(state)
     g0 = statics.gravity_Nm(theta0)
     h = 1e-4
     Kg = np.stack([(statics.gravity_Nm(theta0 + h * e) - g0) / h for e in np.eye(5)], axis=1)  # ∂g/∂θ (5, 5)

@@ -103,7 +103,7 @@ class BandEdgeController(FeedbackController):
     """Feedback on a learned quasi-static model with friction bands (see the module docstring).
 
     Args:
-        statics: the learned statics (shared with its learner, `olfc.learning.StaticsLearner`).
+        statics: the learned statics; they are also the learner the protocol feeds (`observe_states`).
         config: step settings.
     """
 
@@ -111,7 +111,6 @@ class BandEdgeController(FeedbackController):
 
     def __init__(self, statics: LearnedStatics, config: BandEdgeConfig = BandEdgeConfig()) -> None:
         self.statics, self.config = statics, config
-        self._last_error: float | None = None
         self.fallbacks = 0
         self.steps = 0
         self.reset()
@@ -148,7 +147,7 @@ class BandEdgeController(FeedbackController):
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         theta = self.current_theta(state)
         theta_ref = np.asarray(theta_ref, float)
-        self._after_step(state, theta_ref)
+        self.observe_step(state, theta_ref)
         self._prev_theta = theta.copy()
         self.steps += 1
         return self.plan_step(state, theta_ref)
@@ -199,18 +198,17 @@ class BandEdgeController(FeedbackController):
 
     def learn_from_rollout(self, state: BodyState, outcome: BodyState, theta_ref: np.ndarray) -> None:
         """Update the episode memory as if the last plan had taken the body from `state` to `outcome`."""
-        self._prev_theta = np.asarray(state.theta, float)
-        self._last_error = float(np.linalg.norm(theta_ref - state.theta))
-        self._after_step(outcome, theta_ref)
-        self._prev_theta = np.asarray(state.theta, float)
-        self._last_error = float(np.linalg.norm(theta_ref - state.theta))
+        error = float(np.linalg.norm(theta_ref - state.theta))
+        self._prev_theta, self._last_error = np.asarray(state.theta, float), error
+        self.observe_step(outcome, theta_ref)
+        self._last_error = error  # the real body is still at `state`
 
     def _bfc_step(self, theta: np.ndarray, theta_ref: np.ndarray) -> np.ndarray:
         both = self.statics.geo.lengths(np.stack([theta_ref, theta]))
         return both[0] - both[1]
 
-    def _after_step(self, state: BodyState, theta_ref: np.ndarray) -> None:
-        """Learn from the rest the previous step reached (episode memory and tension budget)."""
+    def observe_step(self, state: BodyState, theta_ref: np.ndarray) -> None:
+        """Learn from the rest `state` the previous step reached (episode memory and tension budget)."""
         st, c = self.statics, self.config
         theta = np.asarray(state.theta, float)
         error = float(np.linalg.norm(theta_ref - theta))
@@ -251,10 +249,8 @@ class BandEdgeController(FeedbackController):
         """l* [m], (10,): the motor lengths that hold f* at θ_ref (tension budget: the episode's, or `budget_N`)."""
         st = self.statics
         theta = np.asarray(state.theta, float)
-        measured = st.measured_path(state)
-        modelled = st.predicted_path(theta)
-        path_now = np.where(np.isfinite(measured), measured, np.minimum(modelled, state.length))
-        path_ref = path_now + st.predicted_path(theta_ref) - modelled
+        path_now = st.path_now(state)
+        path_ref = path_now + st.predicted_path(theta_ref) - st.predicted_path(theta)
         # If no joint moved, muscle i would stretch by (path_now − path_ref) + x(f*_i): keep that below
         # `stuck_tension_N`, so the command is safe whatever the friction does.
         c = self.config

@@ -148,27 +148,26 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
     rows: dict = {}
     arm, geo = _body(config, body_seed, theta_ref)
     rows["BFC"] = _row(run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto))
-    for variant in config.variant_list():
-        for label, starts in ((variant, learn_starts), (f"{variant}@{config.moonshot_episodes}", None)):
-            if starts is None:
-                if variant != DEFAULT_LEARNED:
-                    continue
-                starts = learn_starts[: config.moonshot_episodes]
-            arm, geo = _body(config, body_seed, theta_ref)
-            lc = make_learned(variant, geo, cache, config.seed, pretrain=pretrain, progress=progress)
-            t0 = time.perf_counter()
-            during = lc.learn(arm, theta_ref, starts, geo.motor_lengths, learn_proto, desc=f"{label} learning")
-            after = run_graph(arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto)
-            converged = np.flatnonzero(during.raw_deg[:, -1] <= CONVERGE_DEG)
-            rows[label] = _row(
-                after,
-                {
-                    "learn_episodes": len(starts),
-                    "learn_raw_deg": during.raw_deg,
-                    "learn_episodes_to_converge": int(converged[0]) + 1 if converged.size else None,
-                    "wall_s": time.perf_counter() - t0,
-                },
-            )
+    # (row label, variant, learning starts): every learned row, and the default one after a short learning
+    runs = [(v, v, learn_starts) for v in config.variant_list()]
+    short = learn_starts[: config.moonshot_episodes]
+    runs.append((f"{DEFAULT_LEARNED}@{config.moonshot_episodes}", DEFAULT_LEARNED, short))
+    for label, variant, starts in runs:
+        arm, geo = _body(config, body_seed, theta_ref)
+        lc = make_learned(variant, geo, cache, config.seed, pretrain=pretrain, progress=progress)
+        t0 = time.perf_counter()
+        during = lc.learn(arm, theta_ref, starts, geo.motor_lengths, learn_proto, desc=f"{label} learning")
+        after = run_graph(arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto)
+        converged = np.flatnonzero(during.raw_deg[:, -1] <= CONVERGE_DEG)
+        rows[label] = _row(
+            after,
+            {
+                "learn_episodes": len(starts),
+                "learn_raw_deg": during.raw_deg,
+                "learn_episodes_to_converge": int(converged[0]) + 1 if converged.size else None,
+                "wall_s": time.perf_counter() - t0,
+            },
+        )
     if config.oracle_starts > 0:
         arm, geo = make_arm(body_seed, config.seed)
         oracle = OracleController(arm, geo, config.oracle_rollouts)

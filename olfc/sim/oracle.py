@@ -59,7 +59,7 @@ class OracleController(FeedbackController):
         candidates = [both[0] - both[1]]
         snap = self.arm.snapshot()
         planner = self._planner
-        planner._after_step(state, theta_ref)  # the real step that led here
+        planner.observe_step(state, theta_ref)  # the real step that led here
         best_dl, best_err = np.zeros(10), float(np.linalg.norm(theta_ref - theta))
         try:
             for i in range(self.n_rollouts):
