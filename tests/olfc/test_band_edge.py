@@ -61,8 +61,8 @@ def test_measured_path_matches_the_true_path_of_taut_muscles(arm_geo):
 
 
 def test_edges_are_learned_on_the_side_of_the_motion(arm_geo):
-    """After a move that breaks joints away, the learned band edge of each moved joint has the sign of
-    its motion (the joint rests on its approach edge)."""
+    """After a move that breaks joints away, the design's driving torque of each moved joint has the sign
+    of its motion on the true body (it rests on its approach edge), and that torque is the edge learned."""
     arm, geo = arm_geo
     statics = LearnedStatics(geo)
     before = _rest_near(arm, geo, THETA_0)
@@ -71,9 +71,11 @@ def test_edges_are_learned_on_the_side_of_the_motion(arm_geo):
     moved = np.abs(after.theta - before.theta) > np.deg2rad(0.3)
     assert moved.any()
     edges = statics.edge_torque_Nm()
+    d = statics.driving_torque_Nm(after.theta, after.tension, statics.corrected_jacobian(after.theta))
     for j in np.flatnonzero(moved):
         side = int(after.theta[j] > before.theta[j])
-        assert np.sign(edges[j, side]) in ((1.0,) if side else (-1.0,)) or edges[j, side] == 0.0
+        assert np.sign(d[j]) == (1.0 if side else -1.0), (j, d[j])
+        assert edges[j, side] == pytest.approx(d[j])
 
 
 def test_frozen_statics_learn_nothing(arm_geo):
