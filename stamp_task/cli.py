@@ -19,6 +19,7 @@ from tqdm import tqdm
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.experiments.cli import join_negative_values
+from olfc.experiments.olfc_common import DEFAULT_LEARNED
 from olfc.experiments.report import write_metrics
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
@@ -237,27 +238,22 @@ def estimate_main(argv: list[str] | None = None) -> int:
     return 0
 
 
-PRESS_MODES = ("force", "offset")
+PRESS_MODES = ("force", "rotation")
 PRESS_HELP = (
     "how the stamp presses once it touches: 'force' asks for the muscle tensions of a downward face force and "
-    "rocking moments (the face stays where it touched); 'offset' sends the design-model length change of a pose "
-    "10 mm below the paper, tilted +-3 deg (the alternative: its model error slides the face) (default %(default)s)"
+    "rocking moments (the face stays where it touched); 'rotation' is the paper's press: the design-model length "
+    "change of a pose 10 mm below the paper with the arm's rotation changed by +-3 deg about x and y in turn "
+    "(default %(default)s)"
 )
 PRESS_FORCE_HELP = "face force [N] of the force press, 0-60 (default %(default)s)"
-NEAR_PAPER_MODES = ("placement", "feedback")
-#: `--near-paper feedback`: the routine settings of the joint-space feedback near the paper
-FEEDBACK_NEAR_PAPER = {
-    "near_dither": "swing",
-    "fine_placement": False,
-    "touchdown_hover": 0.0,
-    "final_level_tol": 0.002,
-    "final_level_steps": 4,
-}
-NEAR_PAPER_HELP = (
-    "the last levels above the paper: 'placement' = the upward dither (every joint, shifted so the face only rises), "
-    "task-space steps with a learned gain on the vision face position at the last level, and a dithered hover "
-    "0.5 mm above the paper; 'feedback' = joint-space feedback with 5 mm horizontal swings and plain "
-    "steps from 4 mm onto the paper (default %(default)s)"
+DITHER_HELP = (
+    "first amplitude [deg] of the decaying per-joint dither after every free-space command, which erases the "
+    "joint-friction history; each dithered command costs about 30 s of body time (default %(default)s = off, the "
+    "paper's plain commands)"
+)
+VARIANT_HELP = (
+    "the learned feedback controller: band_edge (the package's default learned controller) or a Type B variant "
+    "(olfc-experiment structures --help lists them) (default %(default)s)"
 )
 GIMBAL_HELP = (
     "stiffness [N·m/rad] of the stamp face's self-aligning mount (two spring hinges, ±20 deg, like a stamp's foam "
@@ -283,13 +279,12 @@ class TaskConfig:
     approach_steps: int = 15
     descend_max_steps: int = 24
     saved_frames: int = 6
-    variant: str = "B"
+    variant: str = DEFAULT_LEARNED
     slack_takeup: bool = False
-    dither_deg: float = 10.0
+    dither_deg: float = 0.0
     stamp_gimbal: float = 0.3
     press: str = "force"
     press_force_n: float = 20.0
-    near_paper: str = "placement"
     routine: tuple = ()  # ((RoutineConfig field, value), ...): the `--routine.<field>` overrides
 
     def __post_init__(self) -> None:
@@ -299,8 +294,6 @@ class TaskConfig:
 
         _check_common(self)
         apply_routine_overrides(RoutineConfig(), self.routine)
-        if self.near_paper not in NEAR_PAPER_MODES:
-            raise OlfcError(f"--near-paper must be one of {NEAR_PAPER_MODES}, got {self.near_paper!r}")
         if self.press not in PRESS_MODES:
             raise OlfcError(f"--press must be one of {PRESS_MODES}, got {self.press!r}")
         if not 0.0 < self.press_force_n <= 60.0:
@@ -314,9 +307,9 @@ class TaskConfig:
         if not 0.0 <= self.dither_deg <= 30.0:
             raise OlfcError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
-        type_b = [v for v in VARIANTS if v not in ("A", "band_edge")]
-        if self.variant not in type_b:
-            raise OlfcError(f"--variant must be a Type B variant from {type_b}, got {self.variant!r}")
+        usable = [v for v in VARIANTS if v != "A"]
+        if self.variant not in usable:
+            raise OlfcError(f"--variant must be one of {usable}, got {self.variant!r}")
         if not 0.0 <= self.occlude_fraction <= 1.0:
             raise OlfcError(f"--occlude-fraction must be within [0, 1], got {self.occlude_fraction}")
         if not abs(self.marker_offset_mm) <= 100.0:
@@ -370,9 +363,11 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
     from stamp_task.learning_phase import LearningConfig, run_learning_phase
+    from stamp_task.metering import MeteredBody
     from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, RoutineConfig, StampRoutine, VisionSource
     from stamp_task.routine_options import apply_routine_overrides
     from stamp_task.scene import CAMERA_NAME, DESK_MARKER_SITE, SceneConfig, StampScene
+    from stamp_task.sim_side import SimulatedHeadCamera, SimulationObserver
     from stamp_task.targets import StampIK, TargetConfig, stamp_targets
     from stamp_task.truth import true_site_pose, true_T_world_body
     from stamp_task.vision import MarkerTracker, SceneCamera
@@ -398,6 +393,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     plant = arm  # what the controllers command: the arm, or the arm with dithered settling
     if config.dither_deg > 0:
         plant = DitheredBody(arm, geo, DitherConfig(amplitude=np.deg2rad(config.dither_deg)))
+    body = MeteredBody(plant)  # the body clock and the command count of each phase
     camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
     tracker = MarkerTracker(cal)
     estimator = JointEstimator(tracker, geo, arm.joint_limits)
@@ -430,21 +426,18 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         source = JointSensorSource(ik)
     else:
         source = VisionSource(
-            arm.model,
-            arm.data,
-            camera,
+            SimulatedHeadCamera(arm.model, arm.data, camera),
             estimator,
             scene_cfg,
             config.occlude_fraction,
             np.random.default_rng(config.seed + 7),
         )
-    near = {} if config.near_paper == "placement" else FEEDBACK_NEAR_PAPER
-    routine_cfg = RoutineConfig(
-        approach_steps=config.approach_steps,
-        descend_max_steps=config.descend_max_steps,
-        press_mode=config.press,
-        press_force=config.press_force_n,
-        **near,
+    base_cfg = RoutineConfig()
+    routine_cfg = dataclasses.replace(
+        base_cfg,
+        approach=dataclasses.replace(base_cfg.approach, max_steps=config.approach_steps),
+        descent=dataclasses.replace(base_cfg.descent, max_steps=config.descend_max_steps),
+        press=dataclasses.replace(base_cfg.press, mode=config.press, force_N=config.press_force_n),
     )
     routine_cfg = apply_routine_overrides(routine_cfg, config.routine)
 
@@ -488,32 +481,29 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     def run_once(tag):
         arm.reset()
         tracker.T_camera_board_prev = None
-        if isinstance(source, VisionSource):
-            source.theta_prior = source.last_valid = None
-        learned.controller.reset()
+        source.reset()
+        observer = SimulationObserver(plant, x_place_true)
         routine = StampRoutine(
-            plant,
-            geo,
-            learned.controller,
-            source,
-            ik,
-            targets,
-            x_place_true,
-            routine_cfg,
-            None,
-            frame_saver(tag),
-            on_progress,
+            body, geo, learned.controller, source, ik, targets, routine_cfg, observer, frame_saver(tag), on_progress
         )
         t0 = time.perf_counter()
         result = routine.run()
-        imprint = routine.recorder.result(x_place_true)
-        return routine, result, imprint, time.perf_counter() - t0
+        return routine, result, observer.imprint(), time.perf_counter() - t0
 
     def summary(result, imprint, wall):
         stderr_msgs = []
         if result.aborted:
             stderr_msgs.append(f"routine aborted: {result.abort_reason}")
+        stray = imprint.stray
         return {
+            "body_time_s": result.body_use.body_time_s,
+            "commands": result.body_use.commands,
+            "stray_contact_s": None if stray is None else stray.far_contact_s,
+            "stray_face_max_distance_mm": None
+            if stray is None or stray.far_max_distance is None
+            else stray.far_max_distance * 1e3,
+            "touchdown_misses": result.touchdown_misses,
+            "phases": result.phases,
             "position_error_mm": _mm_list(result.approach_true),
             "position_error_fk_mm": _mm_list(result.approach_fk),
             "position_error_vision_mm": _mm_list(result.approach_vision),
@@ -523,7 +513,6 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             "contact_reason": result.contact_reason,
             "holds": result.holds,
             "recoveries": result.recoveries,
-            "touchdown_retries": result.touchdown_retries,
             "guard_stops": result.guard_stops,
             "aborted": result.aborted,
             "abort_reason": result.abort_reason,
@@ -550,7 +539,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     if config.learning:
         learning_cfg = LearningConfig(config.episodes, config.trials)
         lsum = run_learning_phase(
-            plant,
+            body,
             geo,
             learned.controller,
             learned.learner,
@@ -617,6 +606,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             **{k: float(v) for k, v in dataclasses.asdict(plant.config).items()},
             "amplitude_deg": float(np.rad2deg(plant.config.amplitude)),
             "dithered_commands": plant.dithers,
+            "body_time_per_dithered_command_s": 2 * plant.config.cycles * plant.config.half_cycle_s
+            + plant.config.half_cycle_s,
             "stopped_by_tension_limit": plant.dither_stops,
         },
         "runtime_s": time.perf_counter() - t_start,
@@ -688,22 +679,11 @@ def task_main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="the simulated muscle drivers wind slack wires to 5 N (default off: the paper's pure length control)",
     )
-    p.add_argument(
-        "--dither-deg",
-        type=float,
-        default=10.0,
-        help="first amplitude [deg] of the decaying per-joint dither after every free-space command, which "
-        "erases the joint-friction history (0 = off, the paper's plain commands; default 10)",
-    )
-    p.add_argument(
-        "--variant",
-        default="B",
-        help="learned Type B variant (olfc-experiment structures --help lists them; default B, the paper's)",
-    )
+    p.add_argument("--dither-deg", type=float, default=TaskConfig.dither_deg, help=DITHER_HELP)
+    p.add_argument("--variant", default=TaskConfig.variant, help=VARIANT_HELP)
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
-    p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     add_routine_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
@@ -726,7 +706,6 @@ def task_main(argv: list[str] | None = None) -> int:
             stamp_gimbal=args.stamp_gimbal,
             press=args.press,
             press_force_n=args.press_force,
-            near_paper=args.near_paper,
         )
         _preflight(cfg, args.out, args.calibration, TASK_CACHE_DIR)
     except (OlfcError, ValueError, OSError) as exc:
@@ -747,7 +726,8 @@ def task_main(argv: list[str] | None = None) -> int:
     print(
         f"approach error before {last(m['before'])} mm, after {last(m['after'])} mm; imprint centre {ce} mm from "
         f"x_place, peak {imp['peak_force_N']:.1f} N, mean {imp['mean_force_N']:.1f} N, coverage "
-        f"{imp['coverage'] * 100:.0f} %, smear {sm} mm; {m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
+        f"{imp['coverage'] * 100:.0f} %, smear {sm} mm; {_stray_and_time(m)}; "
+        f"{m['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
         + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
     )
     if m["aborted"]:
@@ -759,6 +739,21 @@ def task_main(argv: list[str] | None = None) -> int:
         print(f"stamp-task: goal missed: {missed}", file=sys.stderr)
     write_status(args.out, "done", missed, goal_met=not missed)
     return EXIT_DONE
+
+
+def _stray_and_time(m: dict) -> str:
+    """The summary line's stray contact (> 3 mm from x_place, before the press) and body time of each phase."""
+
+    def s(v) -> str:
+        return "n/a" if v is None else f"{v:.1f}"
+
+    runs = [(name, m[name]) for name in ("before", "after") if m.get(name)]
+    stray = ", ".join(f"{name} {s(r.get('stray_contact_s'))} s" for name, r in runs)
+    parts = [f"{name} {s(r.get('body_time_s'))} s ({r.get('commands')} commands)" for name, r in runs]
+    if m.get("learning"):
+        lr = m["learning"]
+        parts.insert(1, f"learning {s(lr.get('body_time_s'))} s ({lr.get('body_commands')} commands)")
+    return f"stray contact {stray}; body time {', '.join(parts)}"
 
 
 def _preflight(config, out_dir: Path, calibration_file: Path | None, cache_dir: Path | None = None) -> None:

@@ -27,6 +27,7 @@ __all__ = [
     "GOAL_MAX_SMEAR_M",
     "GOAL_MIN_COVERAGE",
     "GOAL_MIN_PEAK_FORCE_N",
+    "STRAY_RADIUS_M",
     "ImprintRecorder",
     "ImprintResult",
     "ImprintSample",
@@ -40,6 +41,9 @@ GOAL_CENTER_M = 0.002
 GOAL_MIN_COVERAGE = 0.5
 GOAL_MIN_PEAK_FORCE_N = 10.0
 GOAL_MAX_SMEAR_M = 0.002
+#: [m] a face–paper contact before the press with the face centre farther than this (horizontally) from x_place
+#: is a stray mark: a print where none should be (a touchdown within it lands on the print's own place)
+STRAY_RADIUS_M = 0.003
 #: [m] lift contacts of one sphere closer than this to the last one kept are not stored (a face held on the paper
 #: for a minute would otherwise store every tick: the smear's pairwise distances then took minutes)
 LIFT_POINT_STEP = 1e-5
@@ -59,16 +63,22 @@ class ImprintSample:
 class StrayMarks:
     """Face–paper contacts before the press (ground truth): contact time [s] in all and during dithered commands,
     farthest contact point from x_place (horizontal) [m] (None without contact) and its xy [m] (body frame),
-    peak total normal force [N]."""
+    peak total normal force [N]; `far_contact_s` [s]: the contact time with the face centre farther than
+    `STRAY_RADIUS_M` (horizontally) from x_place, `far_max_distance` [m] the farthest such face centre (None: none)."""
 
     contact_s: float
     dither_contact_s: float
     max_distance: float | None
     peak_force: float
     farthest_xy: np.ndarray | None = None
+    far_contact_s: float = 0.0
+    far_max_distance: float | None = None
 
     def to_metrics(self) -> dict:
         return {
+            "stray_contact_s": self.far_contact_s,
+            "stray_radius_mm": STRAY_RADIUS_M * 1e3,
+            "stray_face_max_distance_mm": None if self.far_max_distance is None else self.far_max_distance * 1e3,
             "contact_s": self.contact_s,
             "dither_contact_s": self.dither_contact_s,
             "max_distance_mm": None if self.max_distance is None else self.max_distance * 1e3,
@@ -177,6 +187,8 @@ class ImprintRecorder:
         self._stray_max_xy: np.ndarray | None = None
         self._stray_max_dist = -1.0
         self._stray_peak = 0.0
+        self._far_s = 0.0
+        self._far_max: float | None = None
         self.x_place: np.ndarray | None = None
         self._lift: object | None = None  # the arm while the lift is watched
         self._lift_s = 0.0
@@ -244,6 +256,11 @@ class ImprintRecorder:
         if self._watching is not None and self._watching[1]():
             self._stray_dither_s += dt
         self._stray_peak = max(self._stray_peak, float(total))
+        face = self.T_body_world[:3, :3] @ self.data.site_xpos[self._face_site] + self.T_body_world[:3, 3]
+        d_face = float(np.linalg.norm(face[:2] - self.x_place[:2]))
+        if d_face > STRAY_RADIUS_M:
+            self._far_s += dt
+            self._far_max = d_face if self._far_max is None else max(self._far_max, d_face)
         d = np.linalg.norm(points[:, :2] - self.x_place[:2], axis=1)
         k = int(np.argmax(d))
         if d[k] > self._stray_max_dist:
@@ -286,6 +303,8 @@ class ImprintRecorder:
             None if self._stray_max_xy is None else self._stray_max_dist,
             self._stray_peak,
             None if self._stray_max_xy is None else self._stray_max_xy.copy(),
+            self._far_s,
+            self._far_max,
         )
 
     def sample(self) -> ImprintSample:

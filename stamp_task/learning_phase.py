@@ -19,6 +19,7 @@ import numpy as np
 
 from olfc.control.safety import SafetyGuard
 from olfc.errors import OlfcError
+from stamp_task.metering import MeteredBody
 from stamp_task.targets import StampIK
 
 __all__ = ["LearningConfig", "LearningSummary", "learning_goal", "run_learning_phase"]
@@ -61,7 +62,9 @@ def learning_goal(x_ref: np.ndarray, rng: np.random.Generator, config: LearningC
 @dataclass(frozen=True)
 class LearningSummary:
     """Counts of the phase: episodes run, feedback commands, learned transitions, learner updates, holds,
-    guard stops; per-episode final joint error [deg] (NaN if the last frame had no estimate)."""
+    guard stops; per-episode final joint error [deg] (NaN if the last frame had no estimate); the body seconds of
+    the phase [s] (the body clock: what the robot spends) and every length command the body received in it (the
+    moves to the starts and the relief included)."""
 
     episodes: int
     commands: int
@@ -70,6 +73,19 @@ class LearningSummary:
     holds: int
     guard_stops: int
     final_error_deg: list[float]
+    body_time_s: float = 0.0
+    body_commands: int = 0
+
+
+def _observe(learner, before, after, theta_before, theta_after, executed) -> None:
+    """Feed one executed command to `learner`: the learned statics (`observe_states`, rest states with θ from the
+    source) or a transition network's online learner (`observe`)."""
+    if hasattr(learner, "observe_states"):
+        learner.observe_states(
+            dataclasses.replace(before, theta=theta_before), dataclasses.replace(after, theta=theta_after), executed
+        )
+    else:
+        learner.observe(theta_before, theta_after, executed, before.tension)
 
 
 def run_learning_phase(
@@ -90,9 +106,11 @@ def run_learning_phase(
     cfg = config or LearningConfig()
     guard = SafetyGuard(slack_tension_N=cfg.slack_tension, slack_step_m=cfg.slack_step)
     learner.frozen = False
-    updates0 = learner.updates
+    updates0 = getattr(learner, "updates", 0)
     commands = learned = holds = stops = 0
     finals: list[float] = []
+    arm = arm if isinstance(arm, MeteredBody) else MeteredBody(arm)
+    start = arm.mark()
     state = arm.state()
 
     for ep in range(cfg.n_episodes):
@@ -119,7 +137,7 @@ def run_learning_phase(
                 holds += 1
                 m = source.measure(state)
                 continue
-            theta_before, tension_before, l_before = m.theta, state.tension, state.length_ref
+            before, theta_before, l_before = state, m.theta, state.length_ref
             out = guard.execute(
                 arm, state, controller.delta_length(dataclasses.replace(state, theta=m.theta), r_goal.theta)
             )
@@ -129,10 +147,14 @@ def run_learning_phase(
             m = source.measure(state)
             if not out.stopped and m.theta is not None:
                 # the executed change includes the co-contraction relief
-                learner.observe(theta_before, m.theta, state.length_ref - l_before, tension_before)
+                _observe(learner, before, state, theta_before, m.theta, state.length_ref - l_before)
                 learned += 1
         finals.append(float(np.rad2deg(np.linalg.norm(m.theta - r_goal.theta))) if m.theta is not None else np.nan)
         if progress is not None:
             progress("learning", ep)
     learner.frozen = True
-    return LearningSummary(cfg.n_episodes, commands, learned, learner.updates - updates0, holds, stops, finals)
+    use = arm.since(start)
+    updates = getattr(learner, "updates", learned) - updates0
+    return LearningSummary(
+        cfg.n_episodes, commands, learned, updates, holds, stops, finals, use.body_time_s, use.commands
+    )

@@ -1,9 +1,10 @@
-"""`--routine.<field> VALUE` options of the stamp CLIs, generated from `RoutineConfig`.
+"""`--routine.<phase>.<field> VALUE` options of the stamp CLIs, generated from `RoutineConfig`.
 
-Every field of `stamp_task.routine.RoutineConfig` (SI units, as its docstring says) becomes an option
-`--routine.<field-with-dashes>`; values are read as text and converted to the field's type here, so
-a bad value is one line naming the option (`OlfcError`, exit code 2), never an argparse usage dump.
-Booleans read true/false/1/0/yes/no; an optional number reads `none` as None.
+Every field of a phase section of `stamp_task.routine.RoutineConfig` (units in the field names) becomes an option
+`--routine.<section>.<field-with-dashes>` (a top-level field: `--routine.<field>`); values are read as text and
+converted to the field's type here, so a bad value is one line naming the option (`OlfcError`, exit code 2),
+never an argparse usage dump. Booleans read true/false/1/0/yes/no; an optional number reads `none` as None.
+Overrides are kept as ((dotted name, value), ...), e.g. (("touchdown.tolerance_m", 0.002),).
 """
 
 from __future__ import annotations
@@ -15,10 +16,22 @@ import math
 from olfc.errors import OlfcError
 from stamp_task.routine import RoutineConfig
 
-__all__ = ["add_routine_options", "apply_routine_overrides", "routine_overrides"]
+__all__ = ["add_routine_options", "apply_routine_overrides", "routine_fields", "routine_overrides"]
 
 _PREFIX = "routine."
 _TRUE, _FALSE = {"true", "1", "yes", "on"}, {"false", "0", "no", "off"}
+
+
+def routine_fields() -> list[tuple[str, object]]:
+    """(dotted name, default) of every leaf setting of `RoutineConfig`."""
+    out = []
+    for f in dataclasses.fields(RoutineConfig):
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        if dataclasses.is_dataclass(default):
+            out += [(f"{f.name}.{g.name}", getattr(default, g.name)) for g in dataclasses.fields(default)]
+        else:
+            out.append((f.name, default))
+    return out
 
 
 def _flag(name: str) -> str:
@@ -26,12 +39,10 @@ def _flag(name: str) -> str:
 
 
 def add_routine_options(parser: argparse.ArgumentParser) -> None:
-    """One `--routine.<field>` option per `RoutineConfig` field (default: the field's default)."""
-    group = parser.add_argument_group("routine settings (SI units; see stamp_task.routine.RoutineConfig)")
-    for f in dataclasses.fields(RoutineConfig):
-        group.add_argument(
-            _flag(f.name), dest=_PREFIX + f.name, default=None, metavar="V", help=f"(default: {f.default!r})"
-        )
+    """One `--routine.<section>.<field>` option per setting (default: the field's default)."""
+    group = parser.add_argument_group("routine settings (units in the names; see stamp_task.routine.config)")
+    for name, default in routine_fields():
+        group.add_argument(_flag(name), dest=_PREFIX + name, default=None, metavar="V", help=f"(default: {default!r})")
 
 
 def _convert(name: str, text: str, default):
@@ -56,22 +67,32 @@ def _convert(name: str, text: str, default):
 
 
 def routine_overrides(args: argparse.Namespace) -> tuple[tuple[str, object], ...]:
-    """The `--routine.*` values given on the command line, converted: ((field, value), ...)."""
+    """The `--routine.*` values given on the command line, converted: ((dotted name, value), ...)."""
     out = []
-    for f in dataclasses.fields(RoutineConfig):
-        text = getattr(args, _PREFIX + f.name, None)
+    for name, default in routine_fields():
+        text = getattr(args, _PREFIX + name, None)
         if text is not None:
-            out.append((f.name, _convert(f.name, text, f.default)))
+            out.append((name, _convert(name, text, default)))
     return tuple(out)
 
 
 def apply_routine_overrides(config: RoutineConfig, overrides) -> RoutineConfig:
-    """`config` with `overrides` ((field, value), ...) applied and validated (`OlfcError` naming the field)."""
-    names = {f.name for f in dataclasses.fields(RoutineConfig)}
+    """`config` with `overrides` ((dotted name, value), ...) applied and validated (`OlfcError` naming the field)."""
+    names = {n for n, _ in routine_fields()}
     unknown = [k for k, _ in overrides if k not in names]
     if unknown:
         raise OlfcError(f"unknown routine settings {unknown}; see `stamp-task --help`")
+    top: dict[str, object] = {}
+    sections: dict[str, dict[str, object]] = {}
+    for name, value in overrides:
+        section, _, field = name.rpartition(".")
+        if section:
+            sections.setdefault(section, {})[field] = value
+        else:
+            top[field] = value
     try:
-        return dataclasses.replace(config, **dict(overrides))
+        for section, values in sections.items():
+            top[section] = dataclasses.replace(getattr(config, section), **values)
+        return dataclasses.replace(config, **top)
     except OlfcError as exc:
         raise OlfcError(f"--routine settings: {exc}") from exc

@@ -5,7 +5,9 @@ lands), so a single imprint or error curve says little. The sweep runs the task 
 marker offset) pair, each with its own calibration, and reports per run and as medians: the approach
 error summed over the steps before and after learning, the fraction of steps where after ≤ before, the
 final approach errors, the imprint (centre error [mm], peak force [N], coverage, smear [mm]) and the stray
-marks (face–paper contact before the press: time [s], farthest point from x_place [mm]). Units: mm, N, s.
+marks (face–paper contact before the press with the face centre farther than 3 mm from x_place: body seconds
+before and after learning; all contact before the press and its farthest point from x_place [mm]), the body time
+[s] and command count of the before run, the learning phase and the after run. Units: mm, N, s.
 """
 
 from __future__ import annotations
@@ -59,13 +61,26 @@ def summarise_run(metrics: dict) -> dict:
         "imprint_coverage": imp["coverage"],
         "imprint_goal_met": imp.get("goal_met"),
         "imprint_smear_mm": imp.get("smear_mm"),
-        "stray_contact_s": (imp.get("stray_marks") or {}).get("contact_s"),
+        "before_stray_contact_s": metrics["before"].get("stray_contact_s"),
+        "before_body_time_s": metrics["before"].get("body_time_s"),
+        "before_commands": metrics["before"].get("commands"),
+        "before_touchdown_misses": metrics["before"].get("touchdown_misses"),
+        "all_contact_before_press_s": (imp.get("stray_marks") or {}).get("contact_s"),
         "stray_max_distance_mm": (imp.get("stray_marks") or {}).get("max_distance_mm"),
         "aborted": metrics["aborted"],
     }
+    learning = metrics.get("learning")
+    if learning:
+        row.update(learning_body_time_s=learning.get("body_time_s"), learning_commands=learning.get("body_commands"))
     if a is not None:
         ok = ~np.isnan(a[1:]) & ~np.isnan(b[1:])
+        after_run = metrics["after"]
         row.update(
+            after_stray_contact_s=after_run.get("stray_contact_s"),
+            after_body_time_s=after_run.get("body_time_s"),
+            after_commands=after_run.get("commands"),
+            after_touchdown_misses=after_run.get("touchdown_misses"),
+            final_after_le_before=bool(a[-1] <= b[-1]) if not (np.isnan(a[-1]) or np.isnan(b[-1])) else None,
             approach_sum_after_mm=float(np.nansum(a)),
             final_after_mm=float(a[-1]),
             fraction_steps_after_le_before=float(np.mean(a[1:][ok] <= b[1:][ok])) if ok.any() else None,
@@ -106,6 +121,10 @@ def curve_summary(curves: list[tuple[np.ndarray, np.ndarray | None]]) -> dict:
     }
 
 
+def _fmt(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.0f}"
+
+
 def _median(rows: list[dict], key: str) -> float | None:
     v = np.array([r[key] for r in rows if r.get(key) is not None], float)
     return float(np.median(v)) if v.size else None
@@ -123,8 +142,10 @@ def sweep_main(argv: list[str] | None = None) -> int:
         "per seed, so several seeds show the spread that the learning phase alone causes (default 0)",
     )
     p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
-    p.add_argument("--variant", default="B", help="Type B variant (default B, the paper's)")
-    p.add_argument("--dither-deg", type=float, default=10.0, help="dither amplitude [deg] (0 = off; default 10)")
+    from stamp_task.cli import DITHER_HELP, VARIANT_HELP, TaskConfig
+
+    p.add_argument("--variant", default=TaskConfig.variant, help=VARIANT_HELP)
+    p.add_argument("--dither-deg", type=float, default=TaskConfig.dither_deg, help=DITHER_HELP)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     p.add_argument("--episodes", type=int, default=10, help="learning episodes per run (default 10)")
@@ -133,8 +154,6 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
     from stamp_task.cli import (
         GIMBAL_HELP,
-        NEAR_PAPER_HELP,
-        NEAR_PAPER_MODES,
         PRESS_FORCE_HELP,
         PRESS_HELP,
         PRESS_MODES,
@@ -146,7 +165,6 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
-    p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     add_routine_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
@@ -170,7 +188,6 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 stamp_gimbal=args.stamp_gimbal,
                 press=args.press,
                 press_force_n=args.press_force,
-                near_paper=args.near_paper,
                 width=args.width,
                 height=args.height,
                 episodes=args.episodes,
@@ -206,7 +223,8 @@ def sweep_main(argv: list[str] | None = None) -> int:
             )
     except (OlfcError, ValueError, OSError) as exc:
         return failed("stamp-sweep", args.out, exc)
-    keys = [k for k in rows[0] if k not in ("body_seed", "marker_offset_mm", "seed", "aborted", "imprint_goal_met")]
+    flags = ("body_seed", "marker_offset_mm", "seed", "aborted", "imprint_goal_met", "final_after_le_before")
+    keys = [k for k in rows[0] if k not in flags]
     imprint = _imprint_errors(rows)
     summary = {
         "runs": rows,
@@ -220,6 +238,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
             else int(sum(r["approach_sum_after_mm"] < r["approach_sum_before_mm"] for r in rows))
         ),
         **({} if args.no_learning else curve_summary(curves)),
+        "stray_free_before": int(sum(r["before_stray_contact_s"] == 0 for r in rows)),
+        "stray_free_after": None if args.no_learning else int(sum(r.get("after_stray_contact_s") == 0 for r in rows)),
+        "final_after_le_before": None if args.no_learning else int(sum(bool(r["final_after_le_before"]) for r in rows)),
         "n_runs": len(rows),
         "config": vars(args) | {"out": str(args.out)},
         "runtime_s": time.perf_counter() - t0,
@@ -239,6 +260,10 @@ def sweep_main(argv: list[str] | None = None) -> int:
             f"{med['approach_sum_after_mm']:.0f} mm, after < before in {summary['after_sum_below_before']}, "
             f"after <= before at every step in {summary.get('runs_every_step_after_le_before')}; "
         )
+        + f"no stray contact before/after learning in {summary['stray_free_before']}/{summary['stray_free_after']}; "
+        f"body time median before {_fmt(med['before_body_time_s'])} s, after {_fmt(med.get('after_body_time_s'))} s, "
+        f"learning {_fmt(med.get('learning_body_time_s'))} s; "
+        + ("" if args.no_learning else f"final after <= before in {summary['final_after_le_before']}; ")
         + f"{summary['runtime_s']:.0f} s -> {args.out / 'metrics.json'}"
     )
     return 0

@@ -127,6 +127,20 @@ def test_the_geometric_model_imports_nothing_from_the_simulator():
     assert _imports_from(GRAPH, "olfc.geometric", "olfc.sim") == []
 
 
+def test_the_stamp_routine_reaches_the_body_only_through_its_interface():
+    """The routine's modules import no simulator (mujoco, olfc.sim, the scene's ground truth, the imprint recorders)
+    and read no `.model` / `.data` of the body; every module stays small (one concept each)."""
+    routine = [name for name in GRAPH if name.startswith("stamp_task.routine.")]
+    assert {"stamp_task.routine.sequencer", "stamp_task.routine.touchdown", "stamp_task.routine.lift"} <= set(routine)
+    forbidden = ("olfc.sim", "stamp_task.truth", "stamp_task.sim_side", "stamp_task.imprint")
+    for name in routine:
+        assert not [d for d in GRAPH[name] if d.startswith(forbidden)], name
+        path = ROOT / (name.replace(".", "/") + ".py")
+        text = path.read_text()
+        assert "import mujoco" not in text and ".model." not in text and ".data." not in text, name
+        assert len(text.splitlines()) <= 300, (name, len(text.splitlines()))
+
+
 def test_the_cycle_finder_finds_a_cycle(tmp_path):
     """The check can fail: two modules importing each other (lazily, as the old CLIs did) form a cycle."""
     pkg = tmp_path / "olfc"

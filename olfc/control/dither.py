@@ -13,6 +13,7 @@ are unchanged; a real robot's motor drivers can execute the same target sequence
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,6 +89,15 @@ class DitheredBody:
         self.bias_direction: np.ndarray | None = None
         if theta_hint is not None:
             self.theta_hint = np.asarray(theta_hint, float)
+
+    @contextlib.contextmanager
+    def plain_commands(self):
+        """Within the block every command is plain (no dither), e.g. in contact, where a dither slides the stamp."""
+        enabled, self.enabled = self.enabled, False
+        try:
+            yield self
+        finally:
+            self.enabled = enabled
 
     @property
     def active(self) -> bool:

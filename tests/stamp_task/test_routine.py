@@ -12,7 +12,8 @@ from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
 from stamp_task.imprint import ImprintRecorder
-from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, Measurement, RoutineConfig, StampRoutine
+from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, Measurement, RoutineConfig, StampRoutine, lift, press
+from stamp_task.routine import config as rc
 from stamp_task.scene import SceneConfig, StampScene
 from stamp_task.targets import StampIK, UnreachableTargetError, stamp_targets
 
@@ -94,35 +95,34 @@ class _ScriptedSource:
 
 
 class _StepController:
-    """A stand-in feedback controller: geometric step toward θ_ref (records calls)."""
+    """A stand-in feedback controller: geometric step toward θ_ref (records the θ_ref of every call)."""
 
     def __init__(self, geo):
-        self.geo, self.calls = geo, 0
+        self.geo, self.calls, self.targets = geo, 0, []
 
     def reset(self):
         pass
 
     def delta_length(self, state, theta_ref):
         self.calls += 1
+        self.targets.append(np.asarray(theta_ref, float).copy())
         return 0.5 * (self.geo.lengths(theta_ref) - self.geo.lengths(state.theta))
 
 
-def _dithered_scene(scene_arm, body_cls):
-    """The reset scene arm behind a command counter, wrapped in `body_cls` (a DitheredBody, 2 cycles), with the stamp
-    IK and a joint-sensor source that sees every frame: (body, ik, source)."""
-    from olfc.control.dither import DitherConfig
-
-    arm, geo, scene_cfg = scene_arm
-    arm.reset()
-    counter = _CountingArm(arm)
-    ik = StampIK(scene_cfg.stamp_face_center_hand)
-    return body_cls(counter, geo, DitherConfig(cycles=2)), ik, _ScriptedSource(ik, counter, hidden=lambda i: False)
+def _config(**sections) -> RoutineConfig:
+    """RoutineConfig with `section={field: value}` overrides (relief off unless asked: every command is then one the
+    routine chose)."""
+    base = RoutineConfig()
+    sections.setdefault("guard", {"relief_tension_N": 1e9})
+    return dataclasses.replace(
+        base, **{name: dataclasses.replace(getattr(base, name), **values) for name, values in sections.items()}
+    )
 
 
-def _routine(arm, geo, scene_cfg, source, controller, cfg):
+def _routine(arm, geo, scene_cfg, source, controller, cfg, observer=None):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))  # the desk marker's plate is 1 mm thick
-    return StampRoutine(arm, geo, controller, source, ik, t, t.x_place, cfg)
+    return StampRoutine(arm, geo, controller, source, ik, t, cfg, observer=observer)
 
 
 def test_hold_on_missing_observation_issues_no_command(scene_arm):
@@ -132,13 +132,13 @@ def test_hold_on_missing_observation_issues_no_command(scene_arm):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: True)
     ctrl = _StepController(geo)
-    cfg = RoutineConfig(approach_steps=3, max_holds=4, recover_hidden=100)  # no recovery move: holds only
+    cfg = _config(approach={"max_steps": 3}, vision={"max_holds": 4, "recover_hidden": 100}, guard={})
     result = _routine(counter, geo, scene_cfg, source, ctrl, cfg).run(waypoints=False)
     assert result.aborted and "no valid estimate" in result.abort_reason
     assert ctrl.calls == 0  # no feedback command was computed
     assert all(not s.commanded and s.reason.startswith("hold") for s in result.steps)
     # the abort relaxes only by lengthening (no tension above the relief level was present): no motion command
-    assert counter.commands == 0
+    assert counter.commands == 0 and result.body_use.commands == 0
 
 
 def test_hold_then_continue_with_alternating_frames(scene_arm):
@@ -148,23 +148,19 @@ def test_hold_then_continue_with_alternating_frames(scene_arm):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _ScriptedSource(ik, counter, hidden=lambda i: i % 2 == 1)
     ctrl = _StepController(geo)
-    cfg = RoutineConfig(approach_steps=4, descend_max_steps=2, rock_cycles=0)
-    routine = _routine(counter, geo, scene_cfg, source, ctrl, cfg)
-    result = routine.run()
+    cfg = _config(approach={"max_steps": 4}, descent={"max_steps": 3}, press={"rock_cycles": 0})
+    result = _routine(counter, geo, scene_cfg, source, ctrl, cfg).run()
     assert not result.aborted
-    approach = [s for s in result.steps if s.phase == "approach"]
-    held = [s for s in approach if not s.commanded and s.reason.startswith("hold")]
+    held = [s for s in result.steps if s.phase == "approach" and not s.commanded and s.reason.startswith("hold")]
     assert held, "some approach steps must have been held"
-    # between a hidden frame and the next measurement no command was sent (in the approach and the descent; after
-    # them the press and the lift-off send fixed commands without frames)
-    n_feedback = sum(1 for s in result.steps if s.phase in ("approach", "descend"))
+    # between a hidden frame and the next measurement no command was sent (up to the touchdown: the lift-off after
+    # the press servoes tensions between its frames)
+    n_feedback = sum(1 for s in result.steps if s.phase in ("approach", "descend", "touchdown"))
     assert n_feedback < len(source.log)
     for i in range(n_feedback - 1):
         hidden, n_cmd = source.log[i]
         if hidden:
             assert source.log[i + 1][1] == n_cmd
-    feedback = [s for s in result.steps if s.phase in ("approach", "descend") or s.reason.startswith("up to")]
-    assert ctrl.calls == sum(s.commanded for s in feedback)  # the lift's feedback steps too
 
 
 class _RejectingSource:
@@ -189,7 +185,12 @@ def test_a_view_rejected_at_rest_moves_back_to_the_last_valid_pose(scene_arm):
     counter = _CountingArm(arm)
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     source = _RejectingSource(ik, counter, bad=2)  # the pose after the 2nd feedback command is rejected
-    cfg = RoutineConfig(approach_steps=4, descend_max_steps=1, rock_cycles=0, recover_rejected=2, max_holds=5)
+    cfg = _config(
+        approach={"max_steps": 4},
+        descent={"max_steps": 1},
+        press={"rock_cycles": 0},
+        vision={"recover_rejected": 2, "max_holds": 5},
+    )
     result = _routine(counter, geo, scene_cfg, source, _StepController(geo), cfg).run(waypoints=False)
     assert not result.aborted
     assert result.recoveries == 1
@@ -201,6 +202,189 @@ def test_a_view_rejected_at_rest_moves_back_to_the_last_valid_pose(scene_arm):
     last_valid = max(i for i in valid if i < first_bad)
     np.testing.assert_allclose(source.log[first_bad + 2][1], source.log[last_valid][1], atol=1e-9)
     assert source.log[first_bad + 2][0]
+
+
+def test_the_phases_run_in_order_and_every_free_space_command_is_a_controller_step(scene_arm):
+    """Waypoints, approach, descent, touchdown, press, lift, in that order; from x_ref down to the touchdown every
+    command is a step of the controller (relief off), toward the IK of a target on the vertical through x_place; the
+    body time and the command count of the run are the body clock's and the body's."""
+    from stamp_task.sim_side import SimulationObserver
+
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    counter = _CountingArm(arm)
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    source = _ScriptedSource(ik, counter, hidden=lambda i: False)
+    ctrl = _StepController(geo)
+    cfg = _config(approach={"max_steps": 3}, press={"rock_cycles": 0})
+    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
+    observer = SimulationObserver(arm, t.x_place)
+    routine = _routine(counter, geo, scene_cfg, source, ctrl, cfg, observer)
+    t0 = arm.state().time
+    result = routine.run()
+    assert not result.aborted
+    order = [p for p in result.phases if p != "lift_off"]
+    assert order[:3] == ["waypoints", "approach", "descent"] and order[-3:] == ["touchdown", "press", "lift"]
+    free = [s for s in result.steps if s.phase in ("approach", "descend", "touchdown") and s.commanded]
+    lift_steps = [s for s in result.steps if s.phase == "lift" and s.reason.startswith("up to")]
+    assert ctrl.calls == len(free) + len(lift_steps) > 0
+    for theta in ctrl.targets[len([s for s in free if s.phase == "approach"]) :]:
+        face, _axis = ik.face_pose(theta)
+        assert np.linalg.norm((face - t.x_place)[:2]) < cfg.outer.max_shift_m + 1e-6  # x_place, moved by the loop
+    assert result.body_use.commands == counter.commands
+    assert result.body_use.body_time_s == pytest.approx(arm.state().time - t0)
+    assert observer.imprint().samples == 2  # one per press command (force alone, twice: no rocking)
+
+
+def test_a_missed_touchdown_is_lifted_counted_and_placed_again(scene_arm):
+    """A touchdown whose measured face is more than `touchdown.tolerance_m` from x_place is not pressed: it is
+    lifted off the paper (tensions), counted, and placed again from the hover; then the routine presses."""
+    arm, geo, scene_cfg = scene_arm
+    arm.reset()
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    inner = JointSensorSource(ik)
+    cfg = _config(approach={"max_steps": 3}, press={"rock_cycles": 0}, touchdown={"max_misses": 1})
+    routine = _routine(arm, geo, scene_cfg, inner, _StepController(geo), cfg)
+    bad = []
+
+    class _OffOnThePaper:
+        def reset(self):
+            pass
+
+        def measure(self, state):
+            m = inner.measure(state)
+            near = m.x_face is not None and m.x_face[2] - routine.targets.x_place[2] <= cfg.touchdown.contact_margin_m
+            if not bad and near:
+                bad.append(True)
+                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, 0.0]))
+            return m
+
+    routine.source = _OffOnThePaper()
+    result = routine.run()
+    assert not result.aborted and bad, result.contact_reason
+    assert result.touchdown_misses == 1
+    i = result.phases.index("lift_off")
+    assert result.phases[i - 1] == "touchdown" and result.phases[i + 1] == "descent"
+    assert result.phases[-2:] == ["press", "lift"]
+    assert any("missed" in s.reason for s in result.steps if s.phase == "touchdown")
+
+
+def _onto_the_paper(arm, geo, scene_cfg, cfg):
+    """A routine on body 0 with the arm commanded (design model, plain) from the waypoints down in 3 mm steps until the
+    face touches the paper; returns (routine, run context, observer)."""
+    from stamp_task.routine import approach
+    from stamp_task.sim_side import SimulationObserver
+
+    arm.reset()
+    ik = StampIK(scene_cfg.stamp_face_center_hand)
+    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
+    observer = SimulationObserver(arm, t.x_place)
+    routine = _routine(arm, geo, scene_cfg, JointSensorSource(ik), _StepController(geo), cfg, observer)
+    run = routine.new_run()
+    approach.reach_waypoints(run)
+    theta = ik.solve(t.x_place + np.array([0.0, 0.0, 0.02]), np.deg2rad(WAYPOINTS_DEG[-1])).theta
+    for dz in np.arange(0.02, -0.04, -0.003):
+        theta = ik.solve(t.x_place + np.array([0.0, 0.0, dz]), theta).theta
+        run.execute(geo.motor_lengths(theta) - run.state.length_ref, free_space=False)
+        if observer.recorder.contact_force() > 0:
+            break
+    run.measure()
+    return routine, run, observer
+
+
+@pytest.mark.parametrize("mode", ["force", "rotation"])
+def test_both_presses_push_on_the_paper(scene_arm, mode):
+    """In contact, the force press adds `force_N` of push and rocks with a moment while the face stays where it
+    touched (≤ 1 mm); the paper's rotation press pushes too but its model error moves the arm over the paper
+    (measured here)."""
+    arm, geo, scene_cfg = scene_arm
+    _, run, observer = _onto_the_paper(arm, geo, scene_cfg, _config(press={"mode": mode}))
+    touch = observer.recorder.sample()
+    assert touch.total_force > 0  # on the paper
+    p0 = observer.true_face()[0]
+    path = []
+    arm.tick_observers.append(lambda: path.append(observer.true_face()[0]))
+    try:
+        press.press(run, observer)
+    finally:
+        arm.tick_observers.pop()
+    slide = max(float(np.linalg.norm((p - p0)[:2])) for p in path)
+    pressed = observer.recorder.samples[1:]
+    assert len(pressed) == 6 and max(s.total_force for s in pressed) >= 10.0
+    if mode == "force":
+        assert slide <= 0.001, slide
+        assert all(s.total_force > 0 for s in pressed)
+    else:
+        assert slide > 0.001, slide
+
+
+def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm):
+    """After the force press, the release (the press force ramped to zero by the tension servo) and the lift-off
+    (an upward face force until vision sees the face clear) take the face off the paper; while it still touches,
+    the face stays where it printed (≤ 1 mm)."""
+    arm, geo, scene_cfg = scene_arm
+    _, run, observer = _onto_the_paper(arm, geo, scene_cfg, _config())
+    press.press(run, observer)
+    p0 = observer.true_face()[0]
+    path = []  # true face [m] while the face touches the paper
+    arm.tick_observers.append(
+        lambda: path.append(observer.true_face()[0]) if observer.recorder.contact_force() > 0 else None
+    )
+    try:
+        lift.release(run)
+        assert observer.recorder.contact_force() > 0  # zero press force: still resting on the paper
+        lift.lift_off(run, base=run.tension_contact)
+    finally:
+        arm.tick_observers.pop()
+    assert observer.recorder.contact_force() == 0  # off the paper
+    assert observer.true_face()[0][2] > run.targets.x_place[2]
+    assert max(float(np.linalg.norm((p - p0)[:2])) for p in path) <= 0.001
+    assert next(s.reason for s in run.result.steps if s.phase == "lift") == "release the press"
+
+
+def test_config_sections_check_their_values():
+    with pytest.raises(OlfcError, match=r"press\.mode"):
+        rc.PressConfig(mode="hammer")
+    with pytest.raises(OlfcError, match="hover_height_m"):
+        rc.DescentConfig(hover_height_m=0.0)
+    with pytest.raises(OlfcError, match="first_depth_m"):
+        rc.TouchdownConfig(first_depth_m=0.02, max_depth_m=0.01)
+    with pytest.raises(OlfcError, match=">= 0"):
+        rc.LiftConfig(lift_force_N=-1.0)
+    with pytest.raises(OlfcError, match="command_s"):
+        RoutineConfig(command_s=0.0)
+
+
+def test_short_end_to_end(tmp_path):
+    from stamp_task.cli import TaskConfig, run_task, task_main
+
+    # 1280 x 960: at 640 x 480 the board is too small at the last waypoint's rest for a valid estimate
+    cfg = TaskConfig(episodes=1, trials=2, approach_steps=3, descend_max_steps=4, occlude_fraction=0.2, saved_frames=2)
+    m = run_task(cfg, tmp_path / "run", progress=False)
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
+    for key in ("before", "after"):
+        run = saved[key]
+        curve = run["position_error_mm"]
+        assert 1 <= len(curve) <= cfg.approach_steps + 1
+        assert all(v is None or v >= 0 for v in curve)
+        assert run["body_time_s"] > 0 and run["commands"] > 0 and run["stray_contact_s"] >= 0
+        assert run["phases"][0] == "waypoints"
+    assert saved["learning"]["body_time_s"] > 0 and saved["learning"]["body_commands"] > 0
+    assert saved["config"]["variant"] == "band_edge" and saved["config"]["dither_deg"] == 0.0  # plain commands
+    assert saved["dither"] is None
+    assert saved["routine_config"]["press"]["mode"] == "force"
+    lift_steps = [s["reason"] for s in saved["after"]["steps"] if s["phase"] == "lift"]
+    assert lift_steps[0] == "release the press" and lift_steps[-1] == "up to 50 mm", lift_steps
+    assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
+    assert saved["frames"]["occluded"] > 0
+    assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
+    assert m["runtime_s"] > 0
+    # bad input: one-line error, exit 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
+    assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
 
 
 def test_imprint_recorder_sees_no_contact_in_the_air(scene_arm):
@@ -241,7 +425,7 @@ def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
     the spheres' mean contact points."""
     from calibration.transforms import invert
     from stamp_task.imprint import ImprintSample
-    from stamp_task.routine import _T_world_body
+    from stamp_task.truth import true_T_world_body as _T_world_body
 
     arm, _, _ = scene_arm
     rec = ImprintRecorder(arm.model, arm.data, invert(_T_world_body(arm.model, arm.data)))
@@ -268,7 +452,7 @@ def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
 def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     from calibration.transforms import invert
     from olfc.control.dither import DitherConfig, DitheredBody
-    from stamp_task.routine import _T_world_body
+    from stamp_task.truth import true_T_world_body as _T_world_body
 
     arm, geo, scene_cfg = scene_arm
     arm.reset()
@@ -294,6 +478,8 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     body.command(geo.motor_lengths(theta))
     assert rec.stray_marks().contact_s == s.contact_s  # detached: nothing counted after unwatch()
     assert rec.result(x_place).to_metrics()["stray_marks"]["contact_s"] == s.contact_s
+    # the face pressed straight down at 10 mm below a point 30 mm off x_place: all of it is stray (> 3 mm)
+    assert s.far_contact_s == pytest.approx(s.contact_s) and s.far_max_distance > 0.003
 
 
 def test_run_task_pins_torch_to_one_thread_and_restores_it(monkeypatch, tmp_path):
@@ -312,371 +498,8 @@ def test_run_task_pins_torch_to_one_thread_and_restores_it(monkeypatch, tmp_path
         torch.set_num_threads(before)
 
 
-def test_short_end_to_end(tmp_path):
-    from stamp_task.cli import TaskConfig, run_task, task_main
-
-    cfg = TaskConfig(
-        width=640,
-        height=480,
-        episodes=1,
-        trials=2,
-        approach_steps=4,
-        descend_max_steps=4,
-        occlude_fraction=0.3,
-        saved_frames=2,
-    )
-    m = run_task(cfg, tmp_path / "run", progress=False)
-    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
-    for key in ("before", "after"):
-        curve = saved[key]["position_error_mm"]
-        assert 1 <= len(curve) <= cfg.approach_steps + 1
-        assert all(v is None or v >= 0 for v in curve)
-    assert set(saved["imprint"]) >= {
-        "center_error_mm",
-        "peak_force_N",
-        "coverage",
-        "stray_marks",
-        "smear_mm",
-        "lift_contact_s",
-        "lift_drag_mm",
-    }
-    assert saved["config"]["press"] == "force" and saved["routine_config"]["press_mode"] == "force"
-    lift = [s["reason"] for s in saved["after"]["steps"] if s["phase"] == "lift"]
-    assert lift[:2] == ["release the press (tensions)", "lift off: 30 N up"] and lift[-1] == "up to 50 mm", lift
-    assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
-    assert saved["after"]["imprint"]["stray_marks"]["contact_s"] >= 0
-    assert set(saved["after"]["imprint"]["stray_marks"]) == {
-        "contact_s",
-        "dither_contact_s",
-        "max_distance_mm",
-        "farthest_xy_mm",
-        "peak_force_N",
-    }
-    assert saved["frames"]["occluded"] > 0
-    assert (tmp_path / "run" / "error_per_step.png").exists() and (tmp_path / "run" / "imprint_map.png").exists()
-    assert m["runtime_s"] > 0
-    assert saved["dither"]["amplitude_deg"] == 10.0 and saved["dither"]["dithered_commands"] > 0
-    # bad input: one-line error, exit 2
-    assert task_main(["--out", str(tmp_path / "bad"), "--occlude-fraction", "1.5"]) == 2
-    assert task_main(["--out", str(tmp_path / "bad"), "--dither-deg", "-1"]) == 2
-    assert task_main(["--out", str(tmp_path / "bad"), "--stamp-gimbal", "-1"]) == 2
-    assert task_main(["--out", str(tmp_path / "bad"), "--press-force", "100"]) == 2
-    bad_configs = (
-        {"press_mode": "push"},
-        {"press_force": -1.0},
-        {"lift_ramp": 0},
-        {"release_steps": -1},
-        {"touchdown_step": 0.0},
-        {"near_dither_scale": -0.5},
-    )
-    for bad in (*bad_configs, {"near_dither": "x"}, {"upward_margin": -0.01}, {"touchdown_hover": 0.004}):
-        with pytest.raises(OlfcError):
-            RoutineConfig(**bad)
-    from stamp_task.cli import FEEDBACK_NEAR_PAPER, TaskConfig
-
-    with pytest.raises(OlfcError, match="near-paper"):
-        TaskConfig(near_paper="none")
-    earlier = RoutineConfig(**FEEDBACK_NEAR_PAPER)  # `--near-paper feedback`: the stop-8 settings
-    assert not earlier.fine_placement and earlier.near_dither == "swing" and earlier.touchdown_hover == 0.0
-
-
-@pytest.mark.parametrize("near_dither", ["upward", "swing"])
-def test_descent_dither_moves_every_joint_then_keeps_off_the_paper_and_stops_at_it(scene_arm, near_dither):
-    """Down to `contact_level` the dither moves every joint; from there to the hover above the paper it either moves
-    every joint shifted upward ("upward": no half-cycle lowers the face, design model, first order) or swings the face
-    only horizontally ("swing": no height or tilt change); the commands onto the paper and the press are plain."""
-    from olfc.control.dither import DitheredBody
-
-    class _SpyDither(DitheredBody):
-        """Logs (enabled, scale, directions, theta_hint, bias, bias_direction) of every settled command."""
-
-        def __init__(self, *a, **k):
-            super().__init__(*a, **k)
-            self.log = []
-
-        def command(self, length_ref, duration=3.0, settle=True):
-            if settle:
-                bias = None if self.bias is None else (self.bias.copy(), self.bias_direction.copy())
-                self.log.append((self.enabled, self.scale, self.directions.copy(), self.theta_hint.copy(), bias))
-            return super().command(length_ref, duration, settle)
-
-    body, ik, source = _dithered_scene(scene_arm, _SpyDither)
-    _, geo, scene_cfg = scene_arm
-    # joint-space feedback at the final level, no hover step and a 1 mm contact margin: the fine placement, the
-    # (dithered) hover or a low height reading at the final level may declare contact first, and then no plain command
-    # follows (`test_the_fine_placement_takes_the_final_level`)
-    # The full near-paper amplitude (`near_dither_scale` 1): in this scripted scene (joint sensors, a geometric step
-    # controller) half of it put the face on the paper at the 10 mm level, where the descent then ends.
-    cfg = RoutineConfig(
-        approach_steps=2,
-        descend_max_steps=16,
-        contact_margin=0.001,
-        rock_cycles=0,
-        near_dither=near_dither,
-        near_dither_scale=1.0,
-        fine_placement=False,
-        touchdown_hover=0.0,
-    )
-    routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
-    result = routine.run()
-    assert not result.aborted
-    active = [e for e in body.log if e[0] and e[1] > 0]
-    every = [e for e in active if np.array_equal(e[2], np.eye(5)) and e[4] is None]
-    near = [e for e in active if not np.array_equal(e[2], np.eye(5)) or e[4] is not None]
-    approach_cmds = sum(1 for r in result.steps if r.phase == "approach" and r.commanded)
-    # 5 waypoints + the approach commands, then at least the 40, 30 and 20 mm levels of the descent
-    assert len(every) >= len(WAYPOINTS_DEG) + approach_cmds + 3, (len(every), approach_cmds)
-    assert near, "no near-paper dither"
-    for _, scale, d, theta, bias in near:
-        J = ik.pose_jacobian(theta)
-        if near_dither == "swing":
-            assert bias is None
-            moved = J @ d.T  # (5, 2): face x, y, z and axis x, y per unit swing
-            assert np.allclose(moved[2:], 0.0, atol=1e-9)
-            swing = cfg.level_swing / body.config.amplitude
-            np.testing.assert_allclose(np.abs(moved[:2]), swing * np.eye(2), atol=1e-9)
-        else:
-            w, b = bias
-            assert scale == cfg.near_dither_scale  # the near-paper amplitude (half the approach's by default)
-            np.testing.assert_allclose(d, np.eye(5))
-            np.testing.assert_allclose(J @ b, [0.0, 0.0, 1.0, 0.0, 0.0], atol=1e-9)  # the shift lifts the face only
-            lowest = w * (J[2] @ b) - np.abs(J[2])  # per unit amplitude, the lower half-cycle of each joint [m/rad]
-            assert (lowest >= cfg.upward_margin - 1e-9).all(), lowest
-    reasons = [(round(r.height_true, 4), r.reason) for r in result.steps if r.phase == "descend"]
-    assert any(on and sc == 0.0 for on, sc, _, _, _ in body.log), reasons  # onto the paper: plain
-    assert any(not on for on, _, _, _, _ in body.log)  # press: off
-    assert body.enabled and body.scale == 1.0 and np.array_equal(body.directions, np.eye(5))  # restored
-    np.testing.assert_allclose(body.theta_hint, routine.theta_ref)
-
-
-def test_the_fine_placement_takes_the_final_level(scene_arm, monkeypatch):
-    """With the defaults the final level's commands and the hover are task-space steps of the fine placement (toward
-    the level, then `touchdown_hover` above the paper), dithered ones teach its gain, and the routine still reaches
-    contact and presses."""
-    import stamp_task.routine as routine_module
-    from olfc.control.dither import DitheredBody
-    from stamp_task.placement import SecantPlacer
-
-    calls = []
-
-    class _SpyPlacer(SecantPlacer):
-        def step(self, x_face, x_target, learn=True, gain=None):
-            calls.append((float(x_target[2]), learn, gain))
-            return super().step(x_face, x_target, learn, gain)
-
-    monkeypatch.setattr(routine_module, "SecantPlacer", _SpyPlacer)
-    body, _, source = _dithered_scene(scene_arm, DitheredBody)
-    _, geo, scene_cfg = scene_arm
-    # (no re-placement after an off-target touch: `test_an_off_target_touch_is_placed_again`; the full near-paper
-    # amplitude, as in the dither test above)
-    cfg = RoutineConfig(
-        approach_steps=2, descend_max_steps=16, rock_cycles=0, touchdown_retries=0, near_dither_scale=1.0
-    )
-    routine = _routine(body, geo, scene_cfg, source, _StepController(geo), cfg)
-    result = routine.run()
-    assert not result.aborted and result.contact_step is not None, result.contact_reason
-    heights = np.array([z for z, _, _ in calls]) - PAPER_Z
-    assert len(calls) >= 2 and np.isclose(heights[0], cfg.final_level), heights
-    assert all(learn for h, (_, learn, _) in zip(heights, calls, strict=True) if h > 1e-9)  # dithered: learn
-    hover = [c for h, c in zip(heights, calls, strict=True) if np.isclose(h, cfg.touchdown_hover)]
-    assert all(gain == 1.0 for _, _, gain in hover)  # the hover aims the whole way
-    assert routine.placer.updates >= 1
-    assert any(r.phase == "press" for r in result.steps)
-
-
-def test_a_stall_high_above_the_paper_is_not_contact(scene_arm):
-    """A vision face height that does not change (friction holding the arm) 20 mm above the paper is no contact:
-    the descent goes on to its step limit; 1 mm above the paper it is contact (measured height)."""
-    arm, geo, scene_cfg = scene_arm
-    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
-
-    class _FrozenView:
-        def __init__(self, height):
-            self.x_face = t.x_place + np.array([0.0, 0.0, height])
-
-        def measure(self, state):
-            return Measurement(np.deg2rad([50.0, -5.0, -25.0, -120.0, 30.0]), "", self.x_face.copy())
-
-    for height, contact in ((0.020, None), (0.001, "measured face")):
-        arm.reset()
-        cfg = RoutineConfig(approach_steps=1, descend_max_steps=9, rock_cycles=0, relief_tension=1e9)
-        result = _routine(arm, geo, scene_cfg, _FrozenView(height), _StepController(geo), cfg).run(waypoints=False)
-        if contact is None:
-            assert result.contact_step is None and "no contact" in result.contact_reason, result.contact_reason
-            assert sum(1 for r in result.steps if r.phase == "descend") == cfg.descend_max_steps
-        else:
-            assert result.contact_step is not None and result.contact_reason.startswith(contact)
-    with pytest.raises(OlfcError, match="final_level"):
-        RoutineConfig(final_level=0.0)
-
-
-@pytest.mark.parametrize(("offset_mm", "gain"), [(5.0, 0.5), (20.0, 1.0)])
-def test_approach_takes_half_steps_near_the_target(scene_arm, offset_mm, gain):
-    """Within `near_error` (vision) of x_ref the approach sends `near_gain` × the controller's Δl, beyond it all."""
-    arm, geo, scene_cfg = scene_arm
-    arm.reset()
-
-    class _FixedView:
-        def __init__(self, x_face):
-            self.x_face = x_face
-
-        def measure(self, state):
-            return Measurement(np.deg2rad([50.0, -5.0, -25.0, -120.0, 30.0]), "", self.x_face)
-
-    class _Recorder(_StepController):
-        first = None
-
-        def delta_length(self, state, theta_ref):
-            d = super().delta_length(state, theta_ref)
-            self.first = d if self.first is None else self.first
-            return d
-
-    class _FirstCommand(_CountingArm):
-        def command(self, length_ref, duration=3.0, settle=True):
-            if self.commands == 0:
-                self.first = np.asarray(length_ref) - self._arm.state().length_ref
-            return super().command(length_ref, duration, settle)
-
-    t = stamp_targets(_marker(0.31, 0.0, PAPER_Z + 0.001))
-    ctrl, body = _Recorder(geo), _FirstCommand(arm)
-    source = _FixedView(t.x_ref + np.array([offset_mm * 1e-3, 0.0, 0.0]))
-    cfg = RoutineConfig(approach_steps=1, descend_max_steps=1, rock_cycles=0, relief_tension=1e9)
-    _routine(body, geo, scene_cfg, source, ctrl, cfg).run(waypoints=False)
-    np.testing.assert_allclose(body.first, gain * ctrl.first, atol=1e-12)
-    with pytest.raises(OlfcError, match="near_gain"):
-        RoutineConfig(near_gain=0.0)
-
-
 def test_face_jacobian_matches_finite_differences():
     ik = StampIK(SceneConfig().stamp_face_center_hand)
     theta = np.deg2rad([40.0, -5.0, -30.0, -110.0, 35.0])
     fd = np.array([(ik.face_pose(theta + 1e-6 * e)[0] - ik.face_pose(theta - 1e-6 * e)[0]) / 2e-6 for e in np.eye(5)]).T
     np.testing.assert_allclose(ik._face_and_jacobians(theta)[2], fd, atol=1e-7)  # ∂p/∂θ of the IK residual
-
-
-def _onto_the_paper(arm, geo, scene_cfg, cfg):
-    """A routine on body 0 and the arm commanded (design model, plain) from the waypoints down in 3 mm steps until the
-    face touches the paper."""
-    from stamp_task.routine import RoutineResult
-
-    arm.reset()
-    ik = StampIK(scene_cfg.stamp_face_center_hand)
-    routine = _routine(arm, geo, scene_cfg, JointSensorSource(ik), _StepController(geo), cfg)
-    result = RoutineResult()
-    state = routine.reach_waypoints(arm.state(), result)
-    x_place = routine.targets.x_place
-    theta = ik.solve(x_place + np.array([0.0, 0.0, 0.02]), np.deg2rad(WAYPOINTS_DEG[-1])).theta
-    for dz in np.arange(0.02, -0.04, -0.003):
-        theta = ik.solve(x_place + np.array([0.0, 0.0, dz]), theta).theta
-        state = arm.command(geo.motor_lengths(theta))
-        if routine.recorder.contact_force() > 0:
-            break
-    return routine, state, result
-
-
-@pytest.mark.parametrize("mode", ["force", "offset"])
-def test_the_force_press_pushes_without_sliding(scene_arm, mode):
-    """In contact, the force press adds `press_force` of push and rocks with a moment while the face stays where it
-    touched (≤ 1 mm); the length-offset press, whose model error moves the arm, slides it further (measured here:
-    the reason the force press is the default)."""
-    arm, geo, scene_cfg = scene_arm
-    routine, state, result = _onto_the_paper(arm, geo, scene_cfg, RoutineConfig(press_mode=mode))
-    touch = routine.recorder.sample()
-    assert touch.total_force > 0  # on the paper
-    p0 = routine.true_face()
-    path = []
-    routine.arm.tick_observers.append(lambda: path.append(routine.true_face()))
-    try:
-        if mode == "force":
-            routine._force_press(state, arm.true_theta(), result)
-        else:
-            th = routine.ik.solve(routine.targets.x_place, arm.true_theta()).theta
-            routine._offset_press(state, state.length_ref.copy(), th, geo.motor_lengths(th), result)
-    finally:
-        routine.arm.tick_observers.pop()
-    slide = max(float(np.linalg.norm((p - p0)[:2])) for p in path)
-    press = routine.recorder.samples[1:]
-    peak = max(s.total_force for s in press)
-    if mode == "force":
-        assert slide <= 0.001, slide
-        assert peak >= 10.0 and peak > touch.total_force
-        assert all(s.total_force > 0 for s in press)
-    else:
-        assert slide > 0.002, slide
-
-
-@pytest.mark.parametrize("release_steps", [4, 0])
-def test_the_press_is_released_and_lifted_off_by_tensions(scene_arm, release_steps):
-    """After the force press, the release (the press force ramped to zero by the tension servo) and the lift-off
-    (an upward face force) take the face off the paper; while it still touches, the face stays where it printed
-    (≤ 1 mm). With `release_steps=0` the press is released by going back to the lengths at contact (the earlier
-    release): the lift-off must still take the face off the paper."""
-    arm, geo, scene_cfg = scene_arm
-    cfg = RoutineConfig(release_steps=release_steps)
-    routine, state, result = _onto_the_paper(arm, geo, scene_cfg, cfg)
-    theta = arm.true_theta()
-    l_contact, f_contact = state.length_ref.copy(), state.tension.copy()
-    state = routine._force_press(state, theta, result)
-    p0 = routine.true_face()
-    path = []  # true face [m] while the face touches the paper
-    routine.arm.tick_observers.append(
-        lambda: path.append(routine.true_face()) if routine.recorder.contact_force() > 0 else None
-    )
-    try:
-        if release_steps:
-            state = routine._release_press(state, theta, f_contact, result)
-            assert routine.recorder.contact_force() > 0  # zero press force: still resting on the paper
-            state = routine._lift_off(state, theta, result, base=f_contact)
-        else:
-            _, state = routine._execute(state, l_contact - state.length_ref, result)
-            state = routine._lift_off(state, theta, result)
-    finally:
-        routine.arm.tick_observers.pop()
-    assert routine.recorder.contact_force() == 0  # off the paper
-    assert routine.true_face()[2] > routine.targets.x_place[2]
-    slide = max(float(np.linalg.norm((p - p0)[:2])) for p in path)
-    if release_steps:
-        assert slide <= 0.001, slide
-        assert next(s.reason for s in result.steps if s.phase == "lift") == "release the press (tensions)"
-
-
-@pytest.mark.parametrize("retries", [2, 0])
-def test_an_off_target_touch_is_placed_again(scene_arm, retries):
-    """A touchdown whose measured face is more than `touchdown_tol` from x_place is not pressed: the face goes back up
-    (straight up to `contact_level`) and is placed again (at most `touchdown_retries` times), then the routine presses.
-    Here the source reads the face 6 mm off in x at the first frame that reads it on the paper (within
-    `contact_margin`); with retries off the routine presses there."""
-    from olfc.control.dither import DitheredBody
-
-    body, _, inner = _dithered_scene(scene_arm, DitheredBody)
-    _, geo, scene_cfg = scene_arm
-    # the full near-paper amplitude, as in the dither test above: with half of it this scene reaches the paper 37 mm
-    # off and stuck, and the move up does not leave it
-    cfg = RoutineConfig(approach_steps=2, rock_cycles=0, touchdown_retries=retries, near_dither_scale=1.0)
-    routine = _routine(body, geo, scene_cfg, inner, _StepController(geo), cfg)
-    bad = []
-
-    class _OffOnThePaper:
-        def measure(self, state):
-            m = inner.measure(state)
-            on_paper = m.x_face is not None and m.x_face[2] - routine.targets.x_place[2] <= cfg.contact_margin
-            if not bad and on_paper:
-                bad.append(len(inner.log))
-                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, 0.0]))
-            return m
-
-    routine.source = _OffOnThePaper()
-    result = routine.run()
-    assert not result.aborted and bad, result.contact_reason
-    descend = [r for r in result.steps if r.phase == "descend"]
-    again = [i for i, r in enumerate(descend) if "placed again" in r.reason]
-    assert result.touchdown_retries == len(again) <= retries
-    if retries:
-        assert again, [r.reason for r in descend]
-        for i in again:  # the face left the paper toward the final level, and the descent went on
-            assert descend[i].commanded and i + 1 < len(descend)
-            assert descend[i + 1].height_true > descend[i].height_true + 0.001
-    else:
-        assert "placed again" not in " ".join(r.reason for r in descend)
-    assert any(r.phase == "press" for r in result.steps)

@@ -1,14 +1,13 @@
-"""`--routine.<field>` options: one per RoutineConfig field, converted to the field's type, bad values one line."""
+"""`--routine.<section>.<field>` options: one per RoutineConfig setting, converted to its type, bad values one line."""
 
 import argparse
-import dataclasses
 
 import pytest
 
 from olfc.errors import OlfcError
 from stamp_task.cli import TaskConfig, task_main
 from stamp_task.routine import RoutineConfig
-from stamp_task.routine_options import add_routine_options, apply_routine_overrides, routine_overrides
+from stamp_task.routine_options import add_routine_options, apply_routine_overrides, routine_fields, routine_overrides
 
 
 def _parse(argv):
@@ -19,31 +18,35 @@ def _parse(argv):
 
 def test_every_routine_field_is_an_option_that_round_trips():
     """Each field given as text (its default, written the CLI way) comes back as the same value."""
-    for f in dataclasses.fields(RoutineConfig):
-        if isinstance(f.default, bool):
-            text = "true" if f.default else "false"
+    fields = routine_fields()
+    assert len(fields) > 40 and ("touchdown.tolerance_m", 0.002) in fields and ("command_s", 3.0) in fields
+    for dotted, default in fields:
+        if isinstance(default, bool):
+            text = "true" if default else "false"
         else:
-            text = "none" if f.default is None else str(f.default)
-        ((name, value),) = _parse([f"--routine.{f.name.replace('_', '-')}", text])
-        assert name == f.name and value == f.default
-        assert getattr(apply_routine_overrides(RoutineConfig(), ((name, value),)), f.name) == f.default
+            text = "none" if default is None else str(default)
+        ((name, value),) = _parse([f"--routine.{dotted.replace('_', '-')}", text])
+        assert name == dotted and value == default
+        cfg = apply_routine_overrides(RoutineConfig(), ((name, value),))
+        section, _, field = dotted.rpartition(".")
+        assert getattr(getattr(cfg, section) if section else cfg, field) == default
 
 
 def test_an_override_reaches_the_routine_config():
-    overrides = _parse(["--routine.touchdown-retries", "0", "--routine.fine-placement", "false"])
+    overrides = _parse(["--routine.touchdown.max-misses", "0", "--routine.press.mode", "rotation"])
     cfg = apply_routine_overrides(RoutineConfig(), overrides)
-    assert cfg.touchdown_retries == 0 and cfg.fine_placement is False
+    assert cfg.touchdown.max_misses == 0 and cfg.press.mode == "rotation"
+    assert cfg.descent == RoutineConfig().descent  # the other sections untouched
     assert TaskConfig(routine=overrides).routine == overrides
 
 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--routine.touchdown-retries", "abc"], "--routine.touchdown-retries must be an integer"),
-        (["--routine.fine-placement", "maybe"], "--routine.fine-placement must be true or false"),
-        (["--routine.c-length", "nan"], "--routine.c-length must be finite"),
-        (["--routine.c-length", "-0.1"], "c_length must be a finite number >= 0"),
-        (["--routine.press-mode", "hammer"], "press_mode must be 'force' or 'offset'"),
+        (["--routine.touchdown.max-misses", "abc"], "--routine.touchdown.max-misses must be an integer"),
+        (["--routine.guard.c-length-m", "nan"], "--routine.guard.c-length-m must be finite"),
+        (["--routine.guard.c-length-m", "-0.1"], "c_length_m must be a finite number >= 0"),
+        (["--routine.press.mode", "hammer"], "press.mode must be one of"),
     ],
 )
 def test_bad_values_are_one_line_errors_with_exit_code_2(argv, message, tmp_path, capsys):

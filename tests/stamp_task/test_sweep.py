@@ -17,9 +17,11 @@ def _metrics(before, after, center=1.5):
         "goal_met": False,
         "smear_mm": 3.0,
     }
+    run = {"stray_contact_s": 0.0, "body_time_s": 90.0, "commands": 25, "touchdown_misses": 0}
     return {
-        "before": {"position_error_mm": before},
-        "after": None if after is None else {"position_error_mm": after},
+        "before": {"position_error_mm": before} | run,
+        "after": None if after is None else {"position_error_mm": after} | run | {"stray_contact_s": 0.25},
+        "learning": {"body_time_s": 200.0, "body_commands": 40},
         "imprint": imprint,
         "aborted": False,
     }
@@ -32,7 +34,11 @@ def test_summary_pads_a_curve_that_stopped_at_the_tolerance():
     assert row["final_after_mm"] == pytest.approx(5.0) and row["final_before_mm"] == pytest.approx(10.0)
     assert row["fraction_steps_after_le_before"] == pytest.approx(1.0)
     assert row["max_after_above_before_mm"] == 0.0
-    assert row["stray_contact_s"] == 0.5 and row["stray_max_distance_mm"] == 30.0
+    assert row["all_contact_before_press_s"] == 0.5 and row["stray_max_distance_mm"] == 30.0
+    assert row["before_stray_contact_s"] == 0.0 and row["after_stray_contact_s"] == 0.25
+    assert row["before_body_time_s"] == 90.0 and row["after_commands"] == 25
+    assert row["learning_body_time_s"] == 200.0 and row["learning_commands"] == 40
+    assert row["final_after_le_before"] is True
     assert row["imprint_goal_met"] is False and row["imprint_smear_mm"] == 3.0
 
 
