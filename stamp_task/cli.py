@@ -255,6 +255,10 @@ VARIANT_HELP = (
     "the learned feedback controller: band_edge (the package's default learned controller) or a Type B variant "
     "(olfc-experiment structures --help lists them) (default %(default)s)"
 )
+CO_CONTRACTION_HELP = (
+    "least tension [N] the band-edge controller plans for every muscle (co-contraction: stiffer joints, smaller "
+    "stick-slip jumps); 0 = the controller's own setting (default %(default)s)"
+)
 GIMBAL_HELP = (
     "stiffness [N·m/rad] of the stamp face's self-aligning mount (two spring hinges, ±20 deg, like a stamp's foam "
     "cushion or a hand's grip); 0 = the face fixed rigidly to the forearm (default %(default)s)"
@@ -276,8 +280,8 @@ class TaskConfig:
     trials: int = 5
     occlude_fraction: float = 0.0
     joint_sensors: bool = False
-    approach_steps: int = 15
-    descend_max_steps: int = 24
+    approach_steps: int = 8
+    descend_max_steps: int = 30
     saved_frames: int = 6
     variant: str = DEFAULT_LEARNED
     slack_takeup: bool = False
@@ -285,6 +289,7 @@ class TaskConfig:
     stamp_gimbal: float = 0.3
     press: str = "force"
     press_force_n: float = 20.0
+    co_contraction_n: float = 100.0
     routine: tuple = ()  # ((RoutineConfig field, value), ...): the `--routine.<field>` overrides
 
     def __post_init__(self) -> None:
@@ -296,6 +301,8 @@ class TaskConfig:
         apply_routine_overrides(RoutineConfig(), self.routine)
         if self.press not in PRESS_MODES:
             raise OlfcError(f"--press must be one of {PRESS_MODES}, got {self.press!r}")
+        if not 0.0 <= self.co_contraction_n <= 300.0:
+            raise OlfcError(f"--co-contraction-N must be within [0, 300] N, got {self.co_contraction_n}")
         if not 0.0 < self.press_force_n <= 60.0:
             raise OlfcError(f"--press-force must be within (0, 60] N, got {self.press_force_n}")
 
@@ -422,6 +429,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
 
     learned = make_learned(config.variant, geo, cache_dir=cache_dir, seed=config.seed)
     learned.learner.frozen = True
+    with_co_contraction(learned.controller, config.co_contraction_n)
     if config.joint_sensors:
         source = JointSensorSource(ik)
     else:
@@ -503,6 +511,7 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             if stray is None or stray.far_max_distance is None
             else stray.far_max_distance * 1e3,
             "touchdown_misses": result.touchdown_misses,
+            "touchdown_replacements": result.touchdown_replacements,
             "phases": result.phases,
             "position_error_mm": _mm_list(result.approach_true),
             "position_error_fk_mm": _mm_list(result.approach_fk),
@@ -670,7 +679,8 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=5, help="feedback trials per learning episode (default 5)")
     p.add_argument("--occlude-fraction", type=float, default=0.0, help="fraction of frames with the hand board hidden")
     p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
-    p.add_argument("--approach-steps", type=int, default=15, help="approach step limit (default 15)")
+    steps_help = "approach step limit (default %(default)s)"
+    p.add_argument("--approach-steps", type=int, default=TaskConfig.approach_steps, help=steps_help)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     p.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
@@ -684,10 +694,12 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
+    p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         cfg = TaskConfig(
+            co_contraction_n=args.co_contraction_N,
             routine=routine_overrides(args),
             seed=args.seed,
             body_seed=args.body_seed,
@@ -739,6 +751,21 @@ def task_main(argv: list[str] | None = None) -> int:
         print(f"stamp-task: goal missed: {missed}", file=sys.stderr)
     write_status(args.out, "done", missed, goal_met=not missed)
     return EXIT_DONE
+
+
+def with_co_contraction(controller, tension_N: float):
+    """Configure a band-edge controller to keep every muscle at `tension_N` [N] or more in its plans (its least
+    planned tension; the tension of its fallback plan 1.5 times that). The co-contraction stiffens the joints, so a
+    plain command's stick-slip lands closer to its target: on body 0 the descent's steps landed 2–5 mm from their
+    levels with 100 N against 5–25 mm with the controller's own 3 N (docs/stamp_task.md). Other controllers and
+    0 N: unchanged. Returns the controller."""
+    from olfc.control.band_edge import BandEdgeController
+
+    if isinstance(controller, BandEdgeController) and tension_N > 0:
+        c = controller.config
+        nominal = max(c.tension_nominal_N, 1.5 * tension_N)
+        controller.config = dataclasses.replace(c, tension_min_N=tension_N, tension_nominal_N=nominal)
+    return controller
 
 
 def _stray_and_time(m: dict) -> str:

@@ -153,6 +153,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--occlude-fraction", type=float, default=0.0, help="fraction of frames with the hand board hidden")
     p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
     from stamp_task.cli import (
+        CO_CONTRACTION_HELP,
         GIMBAL_HELP,
         PRESS_FORCE_HELP,
         PRESS_HELP,
@@ -165,6 +166,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
+    p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
@@ -188,6 +190,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
                 stamp_gimbal=args.stamp_gimbal,
                 press=args.press,
                 press_force_n=args.press_force,
+                co_contraction_n=args.co_contraction_N,
                 width=args.width,
                 height=args.height,
                 episodes=args.episodes,

@@ -37,7 +37,7 @@ class ApproachConfig:
     """Feedback from the last waypoint to x_ref: at most `max_steps` controller steps, done once the vision-measured
     face is within `tolerance_m` of x_ref."""
 
-    max_steps: int = 15
+    max_steps: int = 8
     tolerance_m: float = 0.003
 
     def __post_init__(self) -> None:
@@ -70,11 +70,11 @@ class DescentConfig:
 
     step_m: float = 0.01
     level_tolerance_m: float = 0.004
-    level_max_steps: int = 2
+    level_max_steps: int = 1
     hover_height_m: float = 0.004
-    hover_tolerance_m: float = 0.001
+    hover_tolerance_m: float = 0.0012
     hover_max_steps: int = 6
-    max_steps: int = 24
+    max_steps: int = 30
 
     def __post_init__(self) -> None:
         _check_numbers(self)
@@ -84,30 +84,29 @@ class DescentConfig:
 
 @dataclass(frozen=True)
 class TouchdownConfig:
-    """From the hover onto the paper: controller steps toward the IK of x_place `first_depth_m` below the paper, each
-    further one `step_m` lower (down to `max_depth_m`), until contact. Contact (body sensing only): the measured face
+    """From the hover onto the paper: controller steps, each toward the IK of x_place `step_m` below the lower of the
+    measured face height and the last aim (down to `max_depth_m` below the paper), until contact; a face more than
+    `tolerance_m` off x_place before contact goes back to the hover. Contact (body sensing only): the measured face
     within `contact_margin_m` of the paper, a stall (a step that moved the face less than `stall_fraction` of its
     drop with the face within `stall_margin_m` of the paper) or a tension above `contact_tension_N`. A contact with
     the measured face farther than `tolerance_m` (horizontal) from x_place is a miss: lifted back to the hover and
-    counted, at most `max_misses` times (then pressed where it is)."""
+    counted, at most `max_misses` times (then pressed where it is). With the descent's frame budget spent, the
+    touchdown goes straight down for at most `final_steps` more steps."""
 
-    first_depth_m: float = 0.0
-    step_m: float = 0.002
+    step_m: float = 0.0015
     max_depth_m: float = 0.01
     tolerance_m: float = 0.002
     max_misses: int = 2
-    contact_margin_m: float = 0.0025
+    contact_margin_m: float = 0.0015
     stall_fraction: float = 0.3
     stall_margin_m: float = 0.003
-    contact_tension_N: float = 600.0
+    contact_tension_N: float = 700.0
+    final_steps: int = 6
 
     def __post_init__(self) -> None:
         _check_numbers(self)
-        if not self.step_m > 0 or self.first_depth_m > self.max_depth_m:
-            raise OlfcError(
-                f"touchdown needs step_m > 0 and first_depth_m <= max_depth_m, got {self.step_m}, "
-                f"{self.first_depth_m}, {self.max_depth_m}"
-            )
+        if not self.step_m > 0:
+            raise OlfcError(f"touchdown.step_m must be > 0, got {self.step_m}")
 
 
 @dataclass(frozen=True)
@@ -147,7 +146,7 @@ class LiftConfig:
     lift_force_N: float = 30.0
     ramp_steps: int = 4
     clear_height_m: float = 0.0015
-    step_m: float = 0.02
+    step_m: float = 0.025
 
     def __post_init__(self) -> None:
         _check_numbers(self)

@@ -70,6 +70,7 @@ class RoutineResult:
     holds: int = 0
     recoveries: int = 0
     touchdown_misses: int = 0
+    touchdown_replacements: int = 0  #: touchdowns sent back to the hover before contact (drifted in the air)
     guard_stops: list[str] = field(default_factory=list)
     outer_correction: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tilt_correction: np.ndarray = field(default_factory=lambda: np.zeros(2))

@@ -1,8 +1,8 @@
 """The stamp routine (paper Fig. 10) as an explicit state machine over its phases.
 
     WAYPOINTS → APPROACH → DESCENT → TOUCHDOWN → PRESS → LIFT → DONE
-                               ↑          │ missed (off x_place): LIFT_OFF → DESCENT (hover)
-                               └──────────┘
+                               ↑          │ drifted in the air: DESCENT (hover)
+                               └──────────┤ missed (in contact off x_place): LIFT_OFF → DESCENT (hover)
 
 Every length command from x_ref down to the touchdown is a step of the feedback controller toward θ_ref from the
 5-constraint IK of the current target (`RunContext.controller_step`); the outer loop moves the target, it does not
@@ -148,6 +148,9 @@ class StampRoutine:
         if phase is Phase.TOUCHDOWN:
             with run.plain_commands():
                 outcome = touchdown.touch_down(run)
+            if outcome is touchdown.Touchdown.REPLACE:
+                run.level_m = self.config.descent.hover_height_m
+                return Phase.DESCENT
             return Phase.PRESS if outcome is touchdown.Touchdown.PRESS else Phase.LIFT_OFF
         if phase is Phase.LIFT_OFF:
             with run.plain_commands():

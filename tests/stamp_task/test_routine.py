@@ -109,6 +109,15 @@ class _StepController:
         return 0.5 * (self.geo.lengths(theta_ref) - self.geo.lengths(state.theta))
 
 
+def _band_edge(geo):
+    """The task's controller: band-edge feedback (nothing learned yet) with the task's co-contraction."""
+    from olfc.control.band_edge import BandEdgeController
+    from olfc.statics import LearnedStatics
+    from stamp_task.cli import TaskConfig, with_co_contraction
+
+    return with_co_contraction(BandEdgeController(LearnedStatics(geo)), TaskConfig().co_contraction_n)
+
+
 def _config(**sections) -> RoutineConfig:
     """RoutineConfig with `section={field: value}` overrides (relief off unless asked: every command is then one the
     routine chose)."""
@@ -244,7 +253,7 @@ def test_a_missed_touchdown_is_lifted_counted_and_placed_again(scene_arm):
     ik = StampIK(scene_cfg.stamp_face_center_hand)
     inner = JointSensorSource(ik)
     cfg = _config(approach={"max_steps": 3}, press={"rock_cycles": 0}, touchdown={"max_misses": 1})
-    routine = _routine(arm, geo, scene_cfg, inner, _StepController(geo), cfg)
+    routine = _routine(arm, geo, scene_cfg, inner, _band_edge(geo), cfg)
     bad = []
 
     class _OffOnThePaper:
@@ -253,10 +262,10 @@ def test_a_missed_touchdown_is_lifted_counted_and_placed_again(scene_arm):
 
         def measure(self, state):
             m = inner.measure(state)
-            near = m.x_face is not None and m.x_face[2] - routine.targets.x_place[2] <= cfg.touchdown.contact_margin_m
-            if not bad and near:
+            height = None if m.x_face is None else m.x_face[2] - routine.targets.x_place[2]
+            if not bad and height is not None and height <= 0.003:  # read as on the paper, 6 mm off in x
                 bad.append(True)
-                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, 0.0]))
+                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, -height]))
             return m
 
     routine.source = _OffOnThePaper()
@@ -347,8 +356,8 @@ def test_config_sections_check_their_values():
         rc.PressConfig(mode="hammer")
     with pytest.raises(OlfcError, match="hover_height_m"):
         rc.DescentConfig(hover_height_m=0.0)
-    with pytest.raises(OlfcError, match="first_depth_m"):
-        rc.TouchdownConfig(first_depth_m=0.02, max_depth_m=0.01)
+    with pytest.raises(OlfcError, match="step_m"):
+        rc.TouchdownConfig(step_m=0.0)
     with pytest.raises(OlfcError, match=">= 0"):
         rc.LiftConfig(lift_force_N=-1.0)
     with pytest.raises(OlfcError, match="command_s"):
