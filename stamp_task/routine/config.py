@@ -38,7 +38,7 @@ class ApproachConfig:
     face is within `tolerance_m` of x_ref."""
 
     max_steps: int = 8
-    tolerance_m: float = 0.003
+    tolerance_m: float = 0.005
 
     def __post_init__(self) -> None:
         _check_numbers(self)
