@@ -192,7 +192,8 @@ class ImprintRecorder:
         self.x_place: np.ndarray | None = None
         self._lift: object | None = None  # the arm while the lift is watched
         self._lift_s = 0.0
-        self._lift_points: list[tuple[int, np.ndarray]] = []  # (sphere index, contact xy [m]) during the lift
+        #: (sphere index, contact xy [m]) of the lift contacts kept (see `LIFT_POINT_STEP`)
+        self.lift_points: list[tuple[int, np.ndarray]] = []
         self._lift_last: dict[int, np.ndarray] = {}  # last kept lift contact point [m] per sphere
 
     # ------------------------------------------------------------------ stray marks (before the press)
@@ -241,7 +242,7 @@ class ImprintRecorder:
                 last = self._lift_last.get(k)
                 if last is None or float(np.hypot(*(p[:2] - last))) > LIFT_POINT_STEP:
                     self._lift_last[k] = p[:2].copy()
-                    self._lift_points.append((k, self._lift_last[k]))
+                    self.lift_points.append((k, self._lift_last[k]))
 
     def _observe_tick(self) -> None:
         now = float(self.data.time)
@@ -334,9 +335,9 @@ class ImprintRecorder:
         xy = np.full((n, 2), np.nan)
         smear = 0.0 if touched.any() else None
         lift: dict[int, list[np.ndarray]] = {}
-        for k, p in self._lift_points:
+        for k, p in self.lift_points:
             lift.setdefault(k, []).append(p)
-        lift_drag = 0.0 if self._lift_points else None
+        lift_drag = 0.0 if self.lift_points else None
         for k in np.flatnonzero(touched):  # mean contact point of each touched sphere over its contact samples
             pts = P[F[:, k] > 0, k, :2]
             xy[k] = pts.mean(axis=0)

@@ -452,7 +452,7 @@ def test_imprint_smear_is_how_far_one_sphere_moved_between_samples(scene_arm):
     assert ImprintRecorder(arm.model, arm.data, rec.T_body_world).result(x_place).smear is None  # no samples
     assert r.lift_drag is None and r.to_metrics()["lift_drag_mm"] is None  # the lift was not watched
     # a lift that drags sphere 1 by 8 mm from its print smears the print: smear and lift_drag count it
-    rec._lift_points.append((1, x_place[:2] + np.array([0.008, 0.003])))
+    rec.lift_points.append((1, x_place[:2] + np.array([0.008, 0.003])))
     r = rec.result(x_place)
     assert r.lift_drag == pytest.approx(0.008) and r.smear == pytest.approx(0.008)
     np.testing.assert_allclose(r.center[:2], x_place[:2] + np.array([0.00125, 0.0015]))  # the centre: press only
@@ -483,7 +483,7 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
     assert s.contact_s > 0 and s.peak_force > 0 and s.dither_contact_s == s.contact_s
     assert s.max_distance is not None and s.max_distance < 0.1
     assert np.linalg.norm(s.farthest_xy - x_place[:2]) == pytest.approx(s.max_distance)
-    assert rec._observe_tick not in arm.tick_observers
+    assert not arm.tick_observers  # detached
     body.command(geo.motor_lengths(theta))
     assert rec.stray_marks().contact_s == s.contact_s  # detached: nothing counted after unwatch()
     assert rec.result(x_place).to_metrics()["stray_marks"]["contact_s"] == s.contact_s
@@ -511,4 +511,4 @@ def test_face_jacobian_matches_finite_differences():
     ik = StampIK(SceneConfig().stamp_face_center_hand)
     theta = np.deg2rad([40.0, -5.0, -30.0, -110.0, 35.0])
     fd = np.array([(ik.face_pose(theta + 1e-6 * e)[0] - ik.face_pose(theta - 1e-6 * e)[0]) / 2e-6 for e in np.eye(5)]).T
-    np.testing.assert_allclose(ik._face_and_jacobians(theta)[2], fd, atol=1e-7)  # ∂p/∂θ of the IK residual
+    np.testing.assert_allclose(ik.face_jacobians(theta)[0], fd, atol=1e-7)  # ∂p/∂θ of the face centre
