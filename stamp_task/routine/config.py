@@ -183,7 +183,8 @@ class VisionHoldConfig:
 
 @dataclass(frozen=True)
 class RoutineConfig:
-    """The routine's settings by phase; `command_s`: duration of every free-space length command (the paper's 3 s)."""
+    """The routine's settings by phase; `command_s`: the ramp of every free-space length command [s], each then held
+    until the body rests (2 s; the paper's 3 s took a third more body time on three measured scenes)."""
 
     approach: ApproachConfig = field(default_factory=ApproachConfig)
     outer: OuterLoopConfig = field(default_factory=OuterLoopConfig)
@@ -193,7 +194,7 @@ class RoutineConfig:
     lift: LiftConfig = field(default_factory=LiftConfig)
     guard: GuardConfig = field(default_factory=GuardConfig)
     vision: VisionHoldConfig = field(default_factory=VisionHoldConfig)
-    command_s: float = 3.0
+    command_s: float = 2.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.command_s) and self.command_s > 0):

@@ -19,7 +19,7 @@ def _parse(argv):
 def test_every_routine_field_is_an_option_that_round_trips():
     """Each field given as text (its default, written the CLI way) comes back as the same value."""
     fields = routine_fields()
-    assert len(fields) > 40 and ("touchdown.tolerance_m", 0.002) in fields and ("command_s", 3.0) in fields
+    assert len(fields) > 40 and ("touchdown.tolerance_m", 0.002) in fields and ("command_s", 2.0) in fields
     for dotted, default in fields:
         if isinstance(default, bool):
             text = "true" if default else "false"
