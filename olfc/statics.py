@@ -49,7 +49,7 @@ class StaticsConfig:
     taut_N: float = 2.0
     moved_rad: float = np.deg2rad(0.3)
     kernel_rad: float = np.deg2rad(15.0)
-    slope_ridge: float = 2.0
+    slope_ridge: float = 0.2
     max_samples: int = 2000
 
     def __post_init__(self) -> None:

@@ -60,6 +60,24 @@ def test_measured_path_matches_the_true_path_of_taut_muscles(arm_geo):
     assert np.max(np.abs(measured[taut] - true[taut])) < 1e-4
 
 
+def test_learned_moment_arms_approach_the_true_body(arm_geo):
+    """From 20 rests around θ_0 the learned Jacobian is within 30 % of the design's error of the true
+    body's moment arms ∂l/∂θ (finite differences of the true paths), for every joint."""
+    arm, geo = arm_geo
+    statics = LearnedStatics(geo)
+    rng = np.random.default_rng(1)
+    arm.reset()
+    for _ in range(20):
+        offset = np.deg2rad(rng.uniform(-8.0, 8.0, 5))
+        statics.observe_rest(arm.command(geo.motor_lengths(THETA_0 + offset) - 0.004))
+    h = 1e-5
+    paths = arm.path_lengths(np.vstack([THETA_0 + h * e for e in np.eye(5)] + [THETA_0 - h * e for e in np.eye(5)]))
+    true = ((paths[:5] - paths[5:]) / (2 * h)).T  # (10, 5) [m/rad]
+    design_error = np.sqrt(np.mean((statics.jacobian(THETA_0) - true) ** 2, axis=0))
+    learned_error = np.sqrt(np.mean((statics.corrected_jacobian(THETA_0) - true) ** 2, axis=0))
+    assert np.all(learned_error < 0.3 * design_error), (learned_error, design_error)
+
+
 def test_edges_are_learned_on_the_side_of_the_motion(arm_geo):
     """After a move that breaks joints away, the design's driving torque of each moved joint has the sign
     of its motion on the true body (it rests on its approach edge), and that torque is the edge learned."""
