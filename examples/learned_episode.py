@@ -9,11 +9,11 @@ import argparse
 
 import numpy as np
 
-from olfc.experiments.olfc_common import make_learned
 from olfc.geometric import GeometricModel
 from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import THETA_0_DEG, ProtocolConfig, draw_starts, run_episode
 from olfc.sim import SimArmConfig, SimulatedArm
+from olfc.variants import make_learned
 
 
 def main(argv: list[str] | None = None) -> np.ndarray:

@@ -293,7 +293,7 @@ class TaskConfig:
     routine: tuple = ()  # ((RoutineConfig field, value), ...): the `--routine.<field>` overrides
 
     def __post_init__(self) -> None:
-        from olfc.experiments.olfc_common import VARIANTS
+        from olfc.variants import TYPE_B_VARIANTS
         from stamp_task.routine import RoutineConfig
         from stamp_task.routine_options import apply_routine_overrides
 
@@ -314,7 +314,7 @@ class TaskConfig:
         if not 0.0 <= self.dither_deg <= 30.0:
             raise OlfcError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
-        type_b = [v for v in VARIANTS if v not in ("A", "band_edge")]
+        type_b = list(TYPE_B_VARIANTS)
         if self.variant not in type_b:
             raise OlfcError(f"--variant must be a Type B variant from {type_b}, got {self.variant!r}")
         if not 0.0 <= self.occlude_fraction <= 1.0:
@@ -365,9 +365,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
 
     from calibration.transforms import invert
     from olfc.control.dither import DitherConfig, DitheredBody
-    from olfc.experiments.olfc_common import make_learned
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
+    from olfc.variants import make_learned
     from stamp_task.estimation import JointEstimator
     from stamp_task.learning_phase import LearningConfig, run_learning_phase
     from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, RoutineConfig, StampRoutine, VisionSource

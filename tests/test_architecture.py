@@ -160,3 +160,17 @@ def test_every_data_file_of_the_packages_is_package_data():
                 missing.append(str(rel if not globs else path.relative_to(ROOT)))
     assert missing == [], f"not in [tool.setuptools.package-data]: {missing}"
     assert (ROOT / "olfc" / "design" / "left_arm.xml").exists()
+
+
+def test_the_variant_registry_lives_in_olfc():
+    """One registry of named learned controllers, `olfc.variants`: the stamp task and the experiments read it there,
+    and the experiments' shared module does not define a second one."""
+    import olfc.experiments.olfc_common as common
+    import olfc.variants as variants
+
+    assert "stamp_task.cli" in {m for m, deps in GRAPH.items() if "olfc.variants" in deps}
+    assert "olfc.experiments.benchmark" in {m for m, deps in GRAPH.items() if "olfc.variants" in deps}
+    assert not hasattr(common, "VARIANTS") and not hasattr(common, "make_learned")
+    assert variants.DEFAULT_LEARNED == "band_edge" and variants.DEFAULT_LEARNED in variants.VARIANTS
+    assert set(variants.VARIANT_DESCRIPTIONS) == set(variants.VARIANTS)
+    assert set(variants.TYPE_B_VARIANTS) == set(variants.VARIANTS) - {"A", "band_edge"}

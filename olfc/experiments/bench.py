@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from olfc.body import BodyState
-from olfc.experiments.olfc_common import ExperimentBase, bfc_controller, make_learned
+from olfc.experiments.olfc_common import ExperimentBase, bfc_controller
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.geometric import GeometricModel
 from olfc.protocol import draw_starts
+from olfc.variants import make_learned
 
 __all__ = ["BenchConfig", "run"]
 

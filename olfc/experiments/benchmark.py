@@ -26,17 +26,12 @@ from tqdm import tqdm
 
 from olfc.errors import ConfigError
 from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import (
-    DEFAULT_LEARNED,
-    PAPER_VARIANTS,
-    VARIANTS,
-    bfc_controller,
-    make_learned,
-)
+from olfc.experiments.olfc_common import bfc_controller
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import START_RANGE_DEG, THETA_0_DEG, ProtocolConfig, draw_starts, parse_target_deg, run_graph
 from olfc.sim.oracle import OracleController
+from olfc.variants import DEFAULT_LEARNED, PAPER_VARIANTS, VARIANTS, make_learned
 
 __all__ = ["BenchmarkConfig", "default_targets_deg", "run", "summary_table"]
 

@@ -16,9 +16,10 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.control.losses import LOSSES
-from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, make_learned, setup
+from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, setup
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import run_graph
+from olfc.variants import make_learned
 
 __all__ = ["LossesConfig", "run"]
 

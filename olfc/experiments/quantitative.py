@@ -17,9 +17,10 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.experiments.common import make_arm
-from olfc.experiments.olfc_common import ExperimentBase, bfc_controller, make_learned
+from olfc.experiments.olfc_common import ExperimentBase, bfc_controller
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import ProtocolConfig, draw_starts, run_episode, run_graph
+from olfc.variants import make_learned
 
 __all__ = ["QuantitativeConfig", "run"]
 

@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, make_learned, setup
+from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, setup
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import run_graph
+from olfc.variants import make_learned
 
 __all__ = ["SituationsConfig", "run"]
 

@@ -26,18 +26,15 @@ from tqdm import tqdm
 
 from olfc.control.command_noise import NoisyCommandBody
 from olfc.experiments.olfc_common import (
-    PAPER_VARIANTS,
-    VARIANT_DESCRIPTIONS,
-    VARIANTS,
     TargetExperiment,
     bfc_controller,
     first_below,
     make_body,
-    make_learned,
     setup,
 )
 from olfc.experiments.report import plt, save_figure, write_metrics
 from olfc.protocol import run_graph
+from olfc.variants import PAPER_VARIANTS, VARIANT_DESCRIPTIONS, VARIANTS, make_learned
 
 __all__ = ["StructuresConfig", "run"]
 
