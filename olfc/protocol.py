@@ -2,8 +2,9 @@
 
 An episode: the start posture is reached by a feed-forward command (never teleported; hysteresis
 depends on the path), then N_trial = 0 is the feed-forward move l_ref = h(θ_ref, f_const), then
-N_trial^max feedback steps l_ref ← l_ref + guard(Δl). The error is ‖θ_ref − θ_cur‖₂ over the five
-joints. An optional learner observes each executed feedback command as (θ, θ', Δl, f).
+N_trial^max feedback steps l_ref ← l_ref + guard(Δl), each one `feedback_step` (controller → guard → body
+→ learner). The error is ‖θ_ref − θ_cur‖₂ over the five joints. An optional learner observes each
+executed feedback command as (θ, θ', Δl, f).
 
 Random start postures are drawn uniformly from `START_RANGE_DEG`, a box around the paper's θ_0 well
 inside the joint limits (30° from θ_0 per joint; E-p −100…−20°).
@@ -29,11 +30,13 @@ __all__ = [
     "START_RANGE_DEG",
     "THETA_0_DEG",
     "EpisodeResult",
+    "FeedbackStep",
     "GraphResult",
     "ProtocolConfig",
     "TransitionObserver",
     "command_posture",
     "draw_starts",
+    "feedback_step",
     "parse_target_deg",
     "run_episode",
     "run_graph",
@@ -187,6 +190,61 @@ def command_posture(body: MusculoskeletalBody, geo, theta: np.ndarray, slack_m: 
         return body.command(geo.motor_lengths(theta) + slack_m)
 
 
+@dataclass(frozen=True)
+class FeedbackStep:
+    """One executed feedback step.
+
+    Attributes:
+        state: the body state at rest after the command (after relaxing if the guard stopped it).
+        executed_delta: the Δl the body executed [m], (10,) (zero if the guard stopped the command).
+        stopped: True if the episode must stop here: the guard's tension stop or the body-health check.
+        stop_reason: why it stopped ("" if it goes on).
+        stopped_muscle: the muscle named by the stop (None if none).
+        learned: True if the learner observed the step.
+    """
+
+    state: BodyState
+    executed_delta: np.ndarray
+    stopped: bool = False
+    stop_reason: str = ""
+    stopped_muscle: str | None = None
+    learned: bool = False
+
+
+def feedback_step(
+    body: MusculoskeletalBody,
+    controller: FeedbackController,
+    guard: SafetyGuard,
+    state: BodyState,
+    theta_ref: np.ndarray,
+    duration_s: float = 3.0,
+    learner: TransitionObserver | None = None,
+    health: BodyHealthMonitor | None = None,
+) -> FeedbackStep:
+    """The one feedback step: controller → guard → body → learner.
+
+    The controller proposes Δl [m] from `state` toward `theta_ref` [rad]; the guard clips and executes it as a
+    command of `duration_s` [s]; the body-health check (if any) looks at the executed command; the learner (if
+    any) observes (θ, θ', executed Δl, f) unless the step stopped. `state` must carry θ (sensors or θ_est).
+    """
+    theta_before, tension_before = _theta(state), state.tension
+    delta = controller.delta_length(state, theta_ref)
+    outcome = guard.execute(body, state, delta, duration_s, theta_ref=theta_ref)
+    after = outcome.state
+    if outcome.stopped:
+        return FeedbackStep(after, outcome.executed_delta, True, outcome.stop_reason, outcome.stopped_muscle)
+    sick = "" if health is None else health.observe(state, after, outcome.executed_delta, theta_ref)
+    if sick:
+        return FeedbackStep(after, outcome.executed_delta, True, sick, health.muscle)
+    if learner is None:
+        return FeedbackStep(after, outcome.executed_delta)
+    if hasattr(learner, "observe_states"):
+        learner.observe_states(state, after, outcome.executed_delta)
+    else:
+        learner.observe(theta_before, _theta(after), outcome.executed_delta, tension_before)
+    return FeedbackStep(after, outcome.executed_delta, learned=True)
+
+
 def run_episode(
     body: MusculoskeletalBody,
     controller: FeedbackController,
@@ -228,25 +286,11 @@ def run_episode(
         if stop is not None:
             records.append(records[-1])
             continue
-        state_before = state
-        theta_before, tension_before = _theta(state), state.tension
-        delta = controller.delta_length(state, theta_ref)
-        outcome = guard.execute(body, state, delta, config.command_duration_s, theta_ref=theta_ref)
-        state = outcome.state
+        step = feedback_step(body, controller, guard, state, theta_ref, config.command_duration_s, learner, health)
+        state = step.state
         peak = max(peak, float(state.tension.max()))
-        sick = (
-            ""
-            if outcome.stopped or health is None
-            else health.observe(records[-1], state, outcome.executed_delta, theta_ref)
-        )
-        if outcome.stopped:
-            stop = (trial, outcome.stop_reason, outcome.stopped_muscle)
-        elif sick:
-            stop = (trial, sick, health.muscle)
-        elif learner is not None and hasattr(learner, "observe_states"):
-            learner.observe_states(state_before, state, outcome.executed_delta)
-        elif learner is not None:
-            learner.observe(theta_before, _theta(state), outcome.executed_delta, tension_before)
+        if step.stopped:
+            stop = (trial, step.stop_reason, step.stopped_muscle)
         records.append(state)
     thetas = np.array([_theta(s) for s in records])
     return EpisodeResult(

@@ -173,3 +173,40 @@ def test_a_muscle_without_stiffness_stops_an_episode_on_the_simulated_arm(geo):
     assert ep.stopped_at_trial is not None and ep.stopped_at_trial <= 3
     assert ep.stopped_muscle == "biceps" and "muscle 'biceps' does not respond" in ep.stop_reason
     assert ep.error_deg[-1] > 50.0  # the fault is real: the arm is far from its target when it stops
+
+
+class StopAfter(LinearFakeBody):
+    """A linear body whose command number `n` hits the tension limit of muscle 0 (it relaxes and reports)."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.stop_at = n
+
+    def command(self, length_ref, duration=3.0, settle=True):
+        state = super().command(length_ref, duration, settle)
+        if self.commands == self.stop_at:
+            from olfc.errors import TensionLimitError
+
+            raise TensionLimitError(self.muscle_names[0], 850.0, 800.0, state)
+        return state
+
+
+def test_the_feedback_step_learns_from_executed_commands_only():
+    """One feedback step: controller → guard → body → learner. The learner sees (θ, θ', executed Δl, f) of a step
+    that went through; a step the guard stopped is reported with its muscle and not learned."""
+    from olfc.control.safety import SafetyGuard
+    from olfc.protocol import feedback_step
+
+    body, learner = LinearFakeBody(), Recorder()
+    state = body.command(body.lengths(np.zeros(5)))
+    step = feedback_step(body, ExactBFC(body), SafetyGuard(), state, THETA_REF, 3.0, learner)
+    assert step.learned and not step.stopped and len(learner.seen) == 1
+    theta, theta_next, delta, _ = learner.seen[0]
+    assert np.allclose(theta, 0.0) and np.allclose(theta_next, THETA_REF, atol=1e-9)
+    assert np.allclose(delta, step.state.length_ref - state.length_ref)
+
+    body, learner = StopAfter(2), Recorder()
+    state = body.command(body.lengths(np.zeros(5)))
+    step = feedback_step(body, ExactBFC(body), SafetyGuard(), state, THETA_REF, 3.0, learner)
+    assert step.stopped and not step.learned and learner.seen == []
+    assert step.stopped_muscle == body.muscle_names[0] and step.stop_reason
