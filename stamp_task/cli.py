@@ -18,8 +18,7 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
-from olfc.experiments.cli import join_negative_values
-from olfc.experiments.report import write_metrics
+from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 from stamp_task.outcome import check_common as _check_common
@@ -37,13 +36,13 @@ __all__ = [
 ]
 
 #: Where `stamp-task` caches the pretrained networks.
-TASK_CACHE_DIR = Path("runs/cache")
+TASK_CACHE_DIR = Path(DEFAULT_CACHE_DIR)
 
 #: Box of the random postures [deg] (S-r, S-p, S-y, E-p, E-y).
 POSTURE_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
 
 
-def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None):
+def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None, progress: bool = True):
     """The calibration of `calibration_file`, or a fresh one calibrated into `out_dir/calibration/`; the render
     size of `config` (width, height [px]) must match it. Returns (calibration, its file)."""
     from calibration.files import load_calibration
@@ -54,6 +53,7 @@ def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None):
         run_calibration(
             CalibrateConfig(seed=config.seed, body_seed=config.body_seed, width=config.width, height=config.height),
             out_dir / "calibration",
+            progress,
         )
         calibration_file = out_dir / "calibration" / "calibration.json"
     cal = load_calibration(calibration_file)
@@ -82,8 +82,11 @@ class EstimateConfig:
             raise OlfcError(f"--postures must be >= 1, got {self.postures}")
 
 
-def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None) -> dict:
-    """Random postures with joint sensors off; θ_est vs ground truth; writes metrics.json, plots, frames."""
+def run_estimation(
+    config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None, progress: bool = True
+) -> dict:
+    """Random postures with joint sensors off; θ_est vs ground truth; writes metrics.json, plots, frames.
+    `progress`: show progress bars."""
     import cv2
     import matplotlib
 
@@ -96,8 +99,9 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
     from stamp_task.vision import MarkerTracker, SceneCamera
 
+    record = Run("stamp-estimate", config, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file)
+    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file, progress)
     scene = StampScene(SceneConfig(width=config.width, height=config.height))
     arm = SimulatedArm(
         SimArmConfig(body_seed=config.body_seed, joint_sensors=False), seed=config.seed, extend=scene.extend
@@ -107,7 +111,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
     estimator = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits)
     rng = np.random.default_rng(config.seed)
     rows, frame_ms, render_ms, detect_ms, ik_ms, saved = [], [], [], [], [], 0
-    for k in tqdm(range(config.postures), desc="postures", leave=False):
+    for k in tqdm(range(config.postures), desc="postures", leave=False, disable=not progress):
         theta_cmd = np.deg2rad(rng.uniform(POSTURE_BOX_DEG[:, 0], POSTURE_BOX_DEG[:, 1]))
         try:
             state = command_posture(arm, geo, theta_cmd)
@@ -155,9 +159,6 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
         return float(f(a)) if a.size else None
 
     metrics = {
-        "config": config.__dict__,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
         "calibration_file": str(calibration_file),
         "postures": config.postures,
         "commanded": len(done),
@@ -181,7 +182,7 @@ def run_estimation(config: EstimateConfig, out_dir: Path, calibration_file: Path
         "ik_ms_median": stat(np.array(ik_ms), np.median),
         "frames": rows,
     }
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
@@ -208,7 +209,8 @@ def estimate_main(argv: list[str] | None = None) -> int:
     p.add_argument("--postures", type=int, default=40, help="number of random postures (default 40)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
-    args = p.parse_args(argv)
+    add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
         _preflight(cfg, args.out, args.calibration)
@@ -216,7 +218,7 @@ def estimate_main(argv: list[str] | None = None) -> int:
         print(f"stamp-estimate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        m = run_estimation(cfg, args.out, args.calibration)
+        m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress)
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-estimate", args.out, exc)
     if m["commanded"] == 0 or m["valid_fraction"] == 0:
@@ -377,9 +379,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     from stamp_task.truth import true_site_pose, true_T_world_body
     from stamp_task.vision import MarkerTracker, SceneCamera
 
-    t_start = time.perf_counter()
+    record = Run("stamp-task", config, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file)
+    cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file, progress)
     base = SceneConfig()
     dx = config.marker_offset_mm * 1e-3
     scene_cfg = SceneConfig(
@@ -619,9 +621,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
             "dithered_commands": plant.dithers,
             "stopped_by_tension_limit": plant.dither_stops,
         },
-        "runtime_s": time.perf_counter() - t_start,
+        "runtime_s": record.runtime_s,
     }
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
     for name, run in (("before learning", before), ("after learning", after)):
@@ -705,6 +707,7 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     add_routine_options(p)
+    add_run_options(p, cache_default=TASK_CACHE_DIR)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         cfg = TaskConfig(
@@ -728,12 +731,14 @@ def task_main(argv: list[str] | None = None) -> int:
             press_force_n=args.press_force,
             near_paper=args.near_paper,
         )
-        _preflight(cfg, args.out, args.calibration, TASK_CACHE_DIR)
+        _preflight(cfg, args.out, args.calibration, args.cache_dir)
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-task: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        m = run_task(cfg, args.out, args.calibration, viewer=args.viewer, cache_dir=TASK_CACHE_DIR)
+        m = run_task(
+            cfg, args.out, args.calibration, viewer=args.viewer, progress=not args.no_progress, cache_dir=args.cache_dir
+        )
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-task", args.out, exc)
 

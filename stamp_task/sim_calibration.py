@@ -31,7 +31,7 @@ from calibration.files import (
 from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
-from olfc.experiments.report import write_metrics
+from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 
@@ -84,14 +84,16 @@ def _board_in_front(T_world_cam: np.ndarray, target, dist: float, u: float, v: f
     return make_transform(R, center_world - R @ np.array([sx / 2.0, sy / 2.0, 0.0]))
 
 
-def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
-    """Calibrate in simulation; writes calibration.json and metrics.json into `out_dir`, returns the metrics."""
+def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = True) -> dict:
+    """Calibrate in simulation; writes calibration.json and metrics.json into `out_dir`, returns the metrics.
+    `progress`: show progress bars."""
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.kinematics import ArmKinematics
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
     from stamp_task.truth import true_intrinsics, true_T_body_camera, true_T_world_body
     from stamp_task.vision import MarkerTracker, SceneCamera
 
+    record = Run("stamp-calibrate", config, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(config.seed)
     scene_cfg = SceneConfig(width=config.width, height=config.height, charuco=True)
@@ -116,7 +118,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
 
     # 1. Intrinsics: ChArUco views at random distances, offsets and tilts.
     views = []
-    for _ in tqdm(range(config.views), desc="intrinsics views", leave=False):
+    for _ in tqdm(range(config.views), desc="intrinsics views", leave=False, disable=not progress):
         dist = rng.uniform(0.45, 0.8)
         tilt = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.3)])
         T = _board_in_front(T_world_cam_design, target, dist, rng.uniform(-0.25, 0.25), rng.uniform(-0.2, 0.2), tilt)
@@ -131,7 +133,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
         (0.7, 0.1, -0.05, (0.2, -0.4, -0.1)),
     ]
     T_body_boards, ext_views = [], []
-    for dist, u, v, tilt in tqdm(jig, desc="extrinsics views", leave=False):
+    for dist, u, v, tilt in tqdm(jig, desc="extrinsics views", leave=False, disable=not progress):
         T_body_board = invert(T_world_body) @ _board_in_front(T_world_cam_design, target, dist, u, v, np.array(tilt))
         scene.set_charuco_pose(model, data, T_world_body @ T_body_board)
         ext_views.append(target.detect(camera.render(data)))
@@ -157,7 +159,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
 
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
     hands, boards, attempts = [], [], 0
-    bar = tqdm(total=config.postures, desc="hand-board postures", leave=False)
+    bar = tqdm(total=config.postures, desc="hand-board postures", leave=False, disable=not progress)
     while len(hands) < config.postures and attempts < 5 * config.postures:
         attempts += 1
         theta_cmd = np.deg2rad(rng.uniform(_JOINT_BOX_DEG[:, 0], _JOINT_BOX_DEG[:, 1]))
@@ -188,9 +190,6 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
     ep, er = transform_errors(ext.T_body_camera, true_T_body_camera(model, data))
     hp, hr = transform_errors(hb.T_hand_board, scene_cfg.T_hand_board)
     metrics = {
-        "config": config.__dict__,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
         "intrinsics": {
             "views_used": intr.n_views,
             "reprojection_rms_px": intr.rms_px,
@@ -219,7 +218,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path) -> dict:
         },
         "wall_s": time.perf_counter() - t0,
     }
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     camera.close()
     return metrics
 
@@ -233,13 +232,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     p.add_argument("--views", type=int, default=15, help="ChArUco views for the intrinsics (default 15, >= 10)")
     p.add_argument("--postures", type=int, default=30, help="arm postures for the hand-board offset (default 30)")
+    add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: exit 0 done, 1 the calibration failed (reason on stderr and in metrics.json),
     2 bad input (one-line error before any work)."""
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
         prepare_dir(args.out, "--out")
@@ -247,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"stamp-calibrate: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        m = run_calibration(config, args.out)
+        m = run_calibration(config, args.out, progress=not args.no_progress)
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-calibrate: failed: {exc}", file=sys.stderr)
         try:

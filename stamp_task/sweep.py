@@ -16,15 +16,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
-from olfc.experiments.cli import join_negative_values
-from olfc.experiments.report import write_metrics
+from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, prepare_dir
 from stamp_task.routine_options import add_routine_options, routine_overrides
 
@@ -148,10 +146,11 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--near-paper", choices=NEAR_PAPER_MODES, default=TaskConfig.near_paper, help=NEAR_PAPER_HELP)
     add_routine_options(p)
+    add_run_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
-    t0 = time.perf_counter()
+    record = Run("stamp-sweep", args, args.out)
     try:
         bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
         seeds = _comma_list(args.seed, int)
@@ -183,22 +182,24 @@ def sweep_main(argv: list[str] | None = None) -> int:
             for s in seeds
         ]
         prepare_dir(args.out, "--out")
+        prepare_dir(args.cache_dir, "--cache-dir")
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-sweep: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
         rows, curves = [], []
-        for cfg in tqdm(configs, desc="stamp sweep"):
+        for cfg in tqdm(configs, desc="stamp sweep", disable=args.no_progress):
             cal_dir = args.out / f"calibration_body{cfg.body_seed}"
             if not (cal_dir / "calibration.json").exists():
                 run_calibration(
                     CalibrateConfig(seed=seeds[0], body_seed=cfg.body_seed, width=cfg.width, height=cfg.height),
                     cal_dir,
+                    progress=not args.no_progress,
                 )
             run_dir = args.out / f"body{cfg.body_seed}_offset{cfg.marker_offset_mm:+.0f}mm"
             if len(seeds) > 1:
                 run_dir = run_dir.with_name(run_dir.name + f"_seed{cfg.seed}")
-            m = run_task(cfg, run_dir, cal_dir / "calibration.json", progress=False)
+            m = run_task(cfg, run_dir, cal_dir / "calibration.json", progress=False, cache_dir=args.cache_dir)
             curves.append(_padded_curves(m, cfg.approach_steps + 1))
             rows.append(
                 {"body_seed": cfg.body_seed, "marker_offset_mm": cfg.marker_offset_mm, "seed": cfg.seed}
@@ -221,11 +222,11 @@ def sweep_main(argv: list[str] | None = None) -> int:
         ),
         **({} if args.no_learning else curve_summary(curves)),
         "n_runs": len(rows),
-        "config": vars(args) | {"out": str(args.out)},
-        "runtime_s": time.perf_counter() - t0,
+        "config": vars(args) | {"out": str(args.out), "cache_dir": str(args.cache_dir)},
+        "runtime_s": record.runtime_s,
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    write_metrics(args.out, summary)
+    summary = record.write(summary, config=summary["config"])
     _plot(rows, args.out / "sweep.png", learning=not args.no_learning)
     med = summary["median"]
     print(

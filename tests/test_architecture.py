@@ -174,3 +174,13 @@ def test_the_variant_registry_lives_in_olfc():
     assert variants.DEFAULT_LEARNED == "band_edge" and variants.DEFAULT_LEARNED in variants.VARIANTS
     assert set(variants.VARIANT_DESCRIPTIONS) == set(variants.VARIANTS)
     assert set(variants.TYPE_B_VARIANTS) == set(variants.VARIANTS) - {"A", "band_edge"}
+
+
+def test_the_applications_use_the_experiments_only_through_the_harness():
+    """stamp_task and calibration reach `olfc.experiments` only through its harness (run record, metrics writer,
+    shared options), never through an experiment or its shared modules."""
+    allowed = {"olfc.experiments.harness"}
+    for app in ("stamp_task", "calibration"):
+        used = {e.split(" -> ")[1] for e in _imports_from(GRAPH, app, "olfc.experiments")}
+        assert used <= allowed, sorted(used - allowed)
+    assert "olfc.experiments.harness" in GRAPH["stamp_task.sim_calibration"]

@@ -6,7 +6,6 @@ Timings are measured here and reported, never asserted in tests. Each figure is 
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from olfc.body import BodyState
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import ExperimentBase, bfc_controller
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.geometric import GeometricModel
 from olfc.protocol import draw_starts
 from olfc.variants import make_learned
@@ -38,6 +38,7 @@ def _median_ms(fn, args_list) -> float:
 
 
 def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
+    record = Run("bench", config, out_dir)
     rng = np.random.default_rng(config.seed)
     geo = GeometricModel()
     n = max(100, config.calls)
@@ -55,7 +56,6 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
         b.learner.store.add(thetas[k], refs[k], rng.normal(0, 0.01, 10), states[k].tension)
     cases = list(zip(states, refs, strict=True))
     metrics = {
-        "experiment": "bench",
         "type_b_solve_ms": _median_ms(b.controller.delta_length, cases),
         "type_b_tension_solve_ms": _median_ms(bt.controller.delta_length, cases),
         "type_a_step_ms": _median_ms(a.controller.delta_length, cases),
@@ -63,8 +63,6 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
         "online_update_ms": _median_ms(b.learner.update, [()] * n),
         "calls": n,
         "torch_threads": __import__("torch").get_num_threads(),
-        "seed": config.seed,
-        "config": dataclasses.asdict(config),
     }
     keys = [k for k in metrics if k.endswith("_ms")]
     fig, ax = plt.subplots(figsize=(7, 3.2))
@@ -74,5 +72,5 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
     ax.legend()
     ax.grid(alpha=0.3, axis="x")
     save_figure(fig, Path(out_dir), "bench.png")
-    write_metrics(Path(out_dir), metrics)
+    metrics = record.write(metrics)
     return metrics

@@ -15,7 +15,6 @@ Summary per controller (`summary_table`): `never_worse_setups` (setups where mea
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -26,8 +25,9 @@ from tqdm import tqdm
 
 from olfc.errors import ConfigError
 from olfc.experiments.common import make_arm
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import bfc_controller
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import START_RANGE_DEG, THETA_0_DEG, ProtocolConfig, draw_starts, parse_target_deg, run_graph
 from olfc.sim.oracle import OracleController
@@ -216,23 +216,20 @@ def _median(values: list[float]) -> float | None:
 def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
+    record = Run("benchmark", config, out_dir)
     grid = [(b, t) for b in config.body_seed_list() for t in config.target_list()]
     setups = []
     for body_seed, theta_ref in tqdm(grid, desc="benchmark setups", disable=not progress):
         setups.append(_setup(config, body_seed, theta_ref, progress=False))
     metrics = {
-        "experiment": "benchmark",
         "setups": setups,
         "summary": summary_table(setups),
         "oracle": "simulation only: best of the oracle's rollouts on the true body per step (one-step foresight)",
         "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
-        "runtime_s": time.perf_counter() - t0,
-        "seed": config.seed,
-        "config": dataclasses.asdict(config),
     }
     _plot(out_dir, metrics)
-    path = write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
+    path = record.path
     from olfc.experiments.benchmark_report import render_page
 
     (out_dir / "benchmark.md").write_text(render_page(json.loads(path.read_text()), str(path)))

@@ -8,7 +8,6 @@ variant Δl_geo with the geometric feed-forward ("geometric"), all from the same
 from __future__ import annotations
 
 import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +15,8 @@ import numpy as np
 
 from olfc.control import BasicFeedback, GeometricFeedback
 from olfc.experiments.common import build_self_body_jmm, make_arm
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.harness import Run
+from olfc.experiments.report import plt, save_figure
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
 
 __all__ = ["BFCConfig", "run"]
@@ -60,7 +60,7 @@ class BFCConfig:
 
 def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("bfc", config, out_dir)
     arm, geo = make_arm(config.body_seed, config.seed, **config.body_overrides())
     theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
     proto = ProtocolConfig(n_trial_max=config.n_trial_max, n_rand_max=config.n_rand_max)
@@ -99,7 +99,6 @@ def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
     )
     before, after = results["before"].mean_deg, results["after"].mean_deg
     metrics = {
-        "experiment": "bfc",
         **{k: r.summary() for k, r in results.items()},
         "ratio_trial0_after_over_before": float(after[0] / before[0]),
         "trials_to_reach_deg": {
@@ -115,16 +114,10 @@ def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
         },
         "target_deg": np.rad2deg(theta_ref),
         "starts_deg": np.rad2deg(starts),
-        "runtime_s": time.perf_counter() - t0,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
-        "config": dataclasses.asdict(config),
-        "protocol": dataclasses.asdict(proto),
-        "body_config": arm.config.to_dict(),
     }
     jmms.after.save(out_dir / "jmm_self_body.pt", {"body_seed": config.body_seed, "seed": config.seed})
     _plot(out_dir, results)
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics, protocol=dataclasses.asdict(proto), body_config=arm.config.to_dict())
     return metrics
 
 

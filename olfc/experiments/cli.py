@@ -29,10 +29,11 @@ from olfc.experiments import (
     situations,
     structures,
 )
+from olfc.experiments.harness import join_negative_values
 from olfc.experiments.report import to_jsonable
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
-__all__ = ["EXPERIMENTS", "main"]
+__all__ = ["EXPERIMENTS", "join_negative_values", "main"]
 
 #: name -> (config class, run function, one-line description)
 EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
@@ -95,18 +96,6 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--no-progress", action="store_true", help="hide progress bars")
         _add_config_options(p, config_cls)
     return parser
-
-
-def join_negative_values(argv: list[str]) -> list[str]:
-    """`--opt -10,...` → `--opt=-10,...`: argparse would read a negative value as a flag."""
-    out: list[str] = []
-    for token in argv:
-        if out and out[-1].startswith("--") and "=" not in out[-1] and token[:2].replace(".", "").startswith("-"):
-            if len(token) > 1 and (token[1].isdigit() or token[1] == "."):
-                out[-1] = f"{out[-1]}={token}"
-                continue
-        out.append(token)
-    return out
 
 
 #: Integer options that count something that must exist (>= 1); every other integer option is >= 0.

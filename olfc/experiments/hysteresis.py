@@ -14,8 +14,6 @@ between cycles 2..N.
 from __future__ import annotations
 
 import csv
-import dataclasses
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +23,8 @@ from tqdm import tqdm
 
 from olfc.body import JOINT_NAMES, MusculoskeletalBody
 from olfc.experiments.common import build_self_body_jmm
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.harness import Run
+from olfc.experiments.report import plt, save_figure
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
 
@@ -156,7 +155,7 @@ def design_error_mm(arm: SimulatedArm, geo: GeometricModel, n: int, rng: np.rand
 def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
     """Run both sweeps on a fresh simulated arm; write metrics.json, trajectory.csv and PNGs."""
     out_dir = Path(out_dir)
-    t_start = time.perf_counter()
+    record = Run("hysteresis", config, out_dir)
     arm_config = SimArmConfig(body_seed=config.body_seed)
     arm = SimulatedArm(arm_config, seed=config.seed)
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
@@ -190,7 +189,6 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
     slack = np.concatenate([s.slack.reshape(-1, 10) for s in sweeps])
     design_error = design_error_mm(arm, geo, config.design_error_postures, np.random.default_rng(config.seed))
     metrics = {
-        "experiment": "hysteresis",
         "joints": {s.joint: analyse_sweep(s) for s in sweeps},
         "max_tension_N": float(tensions.max()),
         "slack_fraction": float(slack.mean()),
@@ -198,16 +196,11 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
         "design_error_mm": design_error,
         "realtime_factor": realtime,
         "length_model": model_note,
-        "wall_time_s": time.perf_counter() - t_start,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
-        "config": dataclasses.asdict(config),
-        "body_config": arm_config.to_dict(),
     }
     _write_trajectory(out_dir, sweeps)
     _plot_loops(out_dir, sweeps)
     _plot_timeseries(out_dir, sweeps)
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics, body_config=arm_config.to_dict())
     return metrics
 
 

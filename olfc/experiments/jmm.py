@@ -7,8 +7,6 @@ Geometric pretraining (cached), then training on the body's own sensor data coll
 
 from __future__ import annotations
 
-import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +14,8 @@ import numpy as np
 
 from olfc.body import MUSCLE_NAMES
 from olfc.experiments.common import build_self_body_jmm, make_arm
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.harness import Run
+from olfc.experiments.report import plt, save_figure
 
 __all__ = ["JMMTrainConfig", "run"]
 
@@ -32,7 +31,7 @@ class JMMTrainConfig:
 
 def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("jmm", config, out_dir)
     arm, geo = make_arm(config.body_seed, config.seed)
     jmms = build_self_body_jmm(
         arm,
@@ -51,7 +50,6 @@ def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
     }
     path = jmms.after.save(out_dir / "jmm_self_body.pt", {"body_seed": config.body_seed, "seed": config.seed})
     metrics = {
-        "experiment": "jmm",
         "checkpoint": str(path),
         "geometric_fit_mm_rms": jmms.geometric_fit_mm_rms,
         "sensor_fit_before_mm_rms": jmms.sensor_fit_before_mm_rms,
@@ -61,10 +59,6 @@ def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
         },
         "self_body_samples": len(data.theta),
         "self_body_rejected": data.rejected,
-        "runtime_s": time.perf_counter() - t0,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
-        "config": dataclasses.asdict(config),
     }
     fig, ax = plt.subplots(figsize=(9, 3.6))
     x = np.arange(len(MUSCLE_NAMES))
@@ -75,5 +69,5 @@ def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
     ax.grid(alpha=0.3, axis="y")
     ax.legend()
     save_figure(fig, out_dir, "jmm_fit.png")
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics

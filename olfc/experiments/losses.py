@@ -7,8 +7,6 @@ and the tension norm ‖f‖₂ per trial (mean and variance over starts), with 
 
 from __future__ import annotations
 
-import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,8 +14,9 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.control.losses import LOSSES
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, setup
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.protocol import run_graph
 from olfc.variants import make_learned
 
@@ -31,12 +30,12 @@ class LossesConfig(TargetExperiment):
 
 def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("losses", config, out_dir)
     su = setup(config)
     arm, geo, theta_ref = su.arm, su.geo, su.theta_ref
     eval_starts, learn_starts, eval_proto, learn_proto = su.eval_starts, su.learn_starts, su.eval_proto, su.learn_proto
     bfc = run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto)
-    metrics: dict = {"experiment": "losses", "BFC": bfc.summary()}
+    metrics: dict = {"BFC": bfc.summary()}
     for loss in tqdm(LOSSES, desc="losses", disable=not progress):
         arm, geo = make_body(config, theta_ref)
         lc = make_learned(
@@ -65,10 +64,6 @@ def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
         {
             "target_deg": np.rad2deg(theta_ref),
             "alpha_paper_rad_per_mm": 0.0003,
-            "runtime_s": time.perf_counter() - t0,
-            "seed": config.seed,
-            "body_seed": config.body_seed,
-            "config": dataclasses.asdict(config),
         }
     )
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -91,5 +86,5 @@ def run(config: LossesConfig, out_dir: Path, progress: bool = True) -> dict:
         ax.grid(alpha=0.3, which="both")
         ax.legend()
     save_figure(fig, out_dir, "losses.png")
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics

@@ -8,8 +8,6 @@ target the mean and variance at N_trial = 1 and 5, and BFC on the same targets a
 
 from __future__ import annotations
 
-import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,8 +15,9 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.experiments.common import make_arm
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import ExperimentBase, bfc_controller
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.protocol import ProtocolConfig, draw_starts, run_episode, run_graph
 from olfc.variants import make_learned
 
@@ -53,7 +52,7 @@ def _evaluate(arm, controller, targets, starts, ff, proto, progress, desc) -> di
 
 def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("quantitative", config, out_dir)
     rng = np.random.default_rng(config.seed)
     targets = draw_starts(rng, config.n_targets)
     starts = draw_starts(rng, config.n_eval)
@@ -62,7 +61,7 @@ def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dic
     lc = make_learned(
         config.variant, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=config.pretrain()
     )
-    metrics: dict = {"experiment": "quantitative"}
+    metrics: dict = {}
     metrics["BFC"] = _evaluate(arm, bfc_controller(geo), targets, starts, geo.motor_lengths, proto, progress, "BFC")
     arm, geo = make_arm(config.body_seed, config.seed)
     metrics["before"] = _evaluate(arm, lc.controller, targets, starts, geo.motor_lengths, proto, progress, "before")
@@ -80,10 +79,6 @@ def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dic
             "targets_deg": np.rad2deg(targets),
             "starts_deg": np.rad2deg(starts),
             "samples_stored": len(lc.learner.store),
-            "runtime_s": time.perf_counter() - t0,
-            "seed": config.seed,
-            "body_seed": config.body_seed,
-            "config": dataclasses.asdict(config),
         }
     )
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -96,5 +91,5 @@ def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dic
         ax.legend()
         ax.grid(alpha=0.3, axis="y")
     save_figure(fig, out_dir, "quantitative.png")
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics

@@ -6,15 +6,13 @@ verdicts are computed from the metrics by the rules written next to each row, ne
 
 from __future__ import annotations
 
-import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, situations, structures
-from olfc.experiments.report import write_metrics
+from olfc.experiments.harness import Run
 
 __all__ = ["AllConfig", "run"]
 
@@ -49,7 +47,7 @@ def _fmt(values, n=6) -> str:
 
 def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("all", config, out_dir)
     common = {"seed": config.seed, "body_seed": config.body_seed, "cache_dir": config.cache_dir}
     tgt = {"target_deg": config.target_deg}
     steps = [
@@ -83,14 +81,9 @@ def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
     report = _report(results)
     (out_dir / "report.md").write_text(report)
     metrics = {
-        "experiment": "all",
-        "runtime_s": time.perf_counter() - t0,
-        "seed": config.seed,
-        "body_seed": config.body_seed,
-        "config": dataclasses.asdict(config),
         "parts": {k: f"{k}/metrics.json" for k in results},
     }
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics
 
 

@@ -7,15 +7,14 @@ before learning (normal), after learning (normal), with 3.6 kg in the hand and w
 
 from __future__ import annotations
 
-import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import TargetExperiment, bfc_controller, make_body, setup
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.protocol import run_graph
 from olfc.variants import make_learned
 
@@ -31,14 +30,14 @@ class SituationsConfig(TargetExperiment):
 
 def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("situations", config, out_dir)
     su = setup(config)
     arm, geo, theta_ref = su.arm, su.geo, su.theta_ref
     eval_starts, learn_starts, eval_proto, learn_proto = su.eval_starts, su.learn_starts, su.eval_proto, su.learn_proto
     lc = make_learned(
         config.variant, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=config.pretrain()
     )
-    metrics: dict = {"experiment": "situations"}
+    metrics: dict = {}
     metrics["before"] = run_graph(
         arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="before"
     ).summary()
@@ -69,10 +68,6 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
     metrics.update(
         {
             "target_deg": np.rad2deg(theta_ref),
-            "runtime_s": time.perf_counter() - t0,
-            "seed": config.seed,
-            "body_seed": config.body_seed,
-            "config": dataclasses.asdict(config),
         }
     )
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -89,5 +84,5 @@ def run(config: SituationsConfig, out_dir: Path, progress: bool = True) -> dict:
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
     save_figure(fig, out_dir, "situations.png")
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics

@@ -16,7 +16,6 @@ episode (1-based) whose last error is ≤ `converge_deg`, or None.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.control.command_noise import NoisyCommandBody
+from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import (
     TargetExperiment,
     bfc_controller,
@@ -32,7 +32,7 @@ from olfc.experiments.olfc_common import (
     make_body,
     setup,
 )
-from olfc.experiments.report import plt, save_figure, write_metrics
+from olfc.experiments.report import plt, save_figure
 from olfc.protocol import run_graph
 from olfc.variants import PAPER_VARIANTS, VARIANT_DESCRIPTIONS, VARIANTS, make_learned
 
@@ -65,7 +65,7 @@ class StructuresConfig(TargetExperiment):
 
 def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
-    t0 = time.perf_counter()
+    record = Run("structures", config, out_dir)
     su = setup(config, config.n_trial_learn)
     arm, geo, theta_ref = su.arm, su.geo, su.theta_ref
     eval_starts, learn_starts, eval_proto, learn_proto = su.eval_starts, su.learn_starts, su.eval_proto, su.learn_proto
@@ -74,7 +74,7 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
     bfc = run_graph(
         arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto, progress=progress, desc="BFC"
     )
-    metrics: dict = {"experiment": "structures", "BFC": bfc.summary()}
+    metrics: dict = {"BFC": bfc.summary()}
     variants = config.variant_list()
     for variant in tqdm(variants, desc="variants", disable=not progress):
         res: dict = {"description": VARIANT_DESCRIPTIONS[variant]}
@@ -142,14 +142,10 @@ def run(config: StructuresConfig, out_dir: Path, progress: bool = True) -> dict:
             "eval_starts_deg": np.rad2deg(eval_starts),
             "learn_starts_deg": np.rad2deg(learn_starts),
             "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
-            "runtime_s": time.perf_counter() - t0,
-            "seed": config.seed,
-            "body_seed": config.body_seed,
-            "config": dataclasses.asdict(config),
         }
     )
     _plot(out_dir, metrics, variants)
-    write_metrics(out_dir, metrics)
+    metrics = record.write(metrics)
     return metrics
 
 

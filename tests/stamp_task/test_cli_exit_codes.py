@@ -22,8 +22,11 @@ def _imprint(center=1.0, coverage=1.0, peak=25.0, smear=0.3):
     }
 
 
-def _stub_task(monkeypatch, aborted=False, reason="", **imprint):
-    def fake(cfg, out_dir, calibration=None, viewer=False, cache_dir=None):
+def _stub_task(monkeypatch, aborted=False, reason="", calls=None, **imprint):
+    calls = [] if calls is None else calls
+
+    def fake(cfg, out_dir, calibration=None, viewer=False, progress=True, cache_dir=None):
+        calls.append({"progress": progress, "cache_dir": cache_dir})
         m = {
             "before": {"final_position_error_mm": 3.0},
             "after": {"final_position_error_mm": 2.0},
@@ -125,7 +128,7 @@ def test_unusable_out_or_calibration_exit_2_before_any_work(tmp_path, capsys, mo
 
 
 def test_estimate_with_no_valid_frame_exits_1(tmp_path, capsys, monkeypatch):
-    def none_valid(cfg, out_dir, calibration=None):
+    def none_valid(cfg, out_dir, calibration=None, progress=True):
         m = {"commanded": 4, "postures": 4, "valid_fraction": 0.0}
         (out_dir / "metrics.json").write_text(json.dumps(m))
         return m
@@ -142,12 +145,12 @@ def test_calibrate_exit_codes(tmp_path, capsys, monkeypatch):
 
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    monkeypatch.setattr(cal_cli, "run_calibration", lambda *a: pytest.fail("ran with bad input"))
+    monkeypatch.setattr(cal_cli, "run_calibration", lambda *a, **k: pytest.fail("ran with bad input"))
     assert cal_cli.main(["--out", str(blocker)]) == 2
     assert cal_cli.main(["--out", str(tmp_path / "o"), "--seed", "-1"]) == 2
     assert "--seed must be an integer >= 0" in capsys.readouterr().err
 
-    def fail(config, out_dir):
+    def fail(config, out_dir, progress=True):
         raise OlfcError("the ChArUco board was seen in 3 views")
 
     monkeypatch.setattr(cal_cli, "run_calibration", fail)
@@ -168,10 +171,20 @@ def test_sweep_exit_codes(tmp_path, capsys, monkeypatch):
     def fail(*args, **kwargs):
         raise OlfcError("the desk marker (id 0) is not visible")
 
-    monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda config, out_dir: None)
+    monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda config, out_dir, progress=True: None)
     monkeypatch.setattr(cli, "run_task", fail)
     out = tmp_path / "sweep"
     (out / "calibration_body0").mkdir(parents=True)
     assert sweep_main(["--out", str(out), "--body-seeds", "0", "--marker-offsets-mm", "0"]) == 1
     assert "stamp-sweep: failed: the desk marker" in capsys.readouterr().err
     assert _status(out)["status"] == "failed"
+
+
+def test_progress_and_cache_options_reach_the_run(tmp_path, monkeypatch):
+    """`--no-progress` and `--cache-dir` (every tool takes them) reach the stamp task's run; the cache folder is
+    checked (created) before any work."""
+    calls: list[dict] = []
+    _stub_task(monkeypatch, calls=calls, center=1.0)
+    cache = tmp_path / "cache"
+    assert cli.task_main(["--out", str(tmp_path / "out"), "--no-progress", "--cache-dir", str(cache)]) == 0
+    assert calls == [{"progress": False, "cache_dir": cache}] and cache.is_dir()
