@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= runs
 
-.PHONY: demo experiments benchmark docs test setup lint clean
+.PHONY: demo experiments benchmark docs docs-check test setup lint clean
 
 setup: $(VENV)/.installed
 
@@ -29,10 +29,18 @@ experiments: setup
 benchmark: setup
 	$(BIN)/olfc-experiment benchmark --out $(OUT)/benchmark
 
+# Every measured table of README.md and docs/ from the runs in $(OUT): the benchmark pages, and each
+# `<!-- generated: KIND SOURCE -->` block whose sources exist (README's paper table from all/report.md).
 docs: setup
-	$(BIN)/python -m olfc.experiments.benchmark_report $(OUT)/benchmark/metrics.json --out docs/benchmark.md
+	test ! -f $(OUT)/benchmark/metrics.json || $(BIN)/python -m olfc.experiments.benchmark_report \
+		$(OUT)/benchmark/metrics.json --out docs/benchmark.md
 	test ! -f $(OUT)/benchmark_unseen/metrics.json || $(BIN)/python -m olfc.experiments.benchmark_report \
 		$(OUT)/benchmark_unseen/metrics.json --out docs/benchmark_unseen.md --title "Benchmark on other bodies and targets"
+	$(BIN)/python -m stamp_task.report README.md docs/*.md --runs $(OUT)
+
+# Exit 1 if a generated block differs from the runs in $(OUT) (changes nothing).
+docs-check: setup
+	$(BIN)/python -m stamp_task.report README.md docs/*.md --runs $(OUT) --check
 
 test: setup
 	$(BIN)/ruff check .

@@ -255,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         except OlfcError as write_exc:
             print(f"stamp-calibrate: {write_exc}", file=sys.stderr)
         return EXIT_FAILED
+    write_status(args.out, "done")
     i, e, h = m["intrinsics"], m["extrinsics"], m["hand_marker"]
     print(
         f"intrinsics: fx {i['fx_rel_error'] * 100:.3f} %, fy {i['fy_rel_error'] * 100:.3f} %, "

@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
-#: Written by hand from the experiments' metrics.json; it may not exist in a checkout yet.
+#: Generated from the benchmark's metrics.json (`make docs`); it may not exist in a checkout yet.
 OPTIONAL_TARGETS = {ROOT / "docs" / "benchmark.md"}
 #: Words about how the project was developed (split so that this file does not match itself).
 HISTORY = re.compile("|".join(["stop [0-9]", "this" + " version", "until" + " stop"]), re.IGNORECASE)

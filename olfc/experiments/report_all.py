@@ -201,7 +201,7 @@ def _report(r: dict) -> str:
         "| paper finding | what we measured | reproduced | rule |",
         "|---|---|---|---|",
     ]
-    lines += [f"| {a} | {m} | {y} | {rule} |" for a, m, y, rule in rows]
+    lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in rows]
     if "benchmark" in r:
         from olfc.experiments.benchmark_report import goal_lines, summary_rows
 
