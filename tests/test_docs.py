@@ -17,7 +17,7 @@ HISTORY = re.compile("|".join(["stop [0-9]", "this" + " version", "until" + " st
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".xml", ".txt", ".cfg", ".yml", ".yaml", ""}
 SKIP_DIRS = {".git", ".venv", "runs", "__pycache__", ".pytest_cache", ".ruff_cache"}
 
-_LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)")
+_LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")  # links and images alike
 _FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.MULTILINE | re.DOTALL)
 
 
@@ -62,17 +62,18 @@ def test_every_relative_link_resolves(page):
 
 
 def test_the_link_check_can_fail(tmp_path):
-    """A link to a missing file or a missing heading is reported; one to the optional benchmark page is not."""
+    """A link (or an image) to a missing file or a missing heading is reported; one to the optional benchmark page
+    is not."""
     page = tmp_path / "page.md"
     (tmp_path / "other.md").write_text("# A heading\n")
     page.write_text(
-        "[a](missing.md) [b](other.md#a-heading) [c](other.md#nope) [d](https://example.org/x.md)\n"
+        "[a](missing.md) [b](other.md#a-heading) [c](other.md#nope) [d](https://example.org/x.md) ![f](no.png)\n"
         "```\n[e](in_code.md)\n```\n"
     )
     global ROOT
     saved, ROOT = ROOT, tmp_path
     try:
-        assert broken_links(page) == ["missing.md", "other.md#nope"]
+        assert broken_links(page) == ["missing.md", "other.md#nope", "no.png"]
     finally:
         ROOT = saved
 
@@ -88,9 +89,12 @@ def test_the_concept_pages_exist_and_the_readme_links_them():
 
 
 def test_the_readme_is_a_short_guide():
-    """README.md stays under 300 lines; its quick start is one block of exactly `make demo` and `make test`."""
+    """README.md stays under 300 lines, shows one picture (a file of the repository); its quick start is one block
+    of exactly `make demo` and `make test`."""
     text = README.read_text()
     assert len(text.splitlines()) <= 300
+    pictures = re.findall(r"!\[[^\]]+\]\(([^)\s]+)\)", _strip_code(text))
+    assert len(pictures) == 1 and (ROOT / pictures[0]).is_file()
     quick = text.split("## Quick start", 1)[1].split("\n## ", 1)[0]
     blocks = _FENCE.findall(quick)
     assert len(blocks) == 1

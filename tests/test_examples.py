@@ -47,5 +47,14 @@ def test_calibrate_and_estimate(tmp_path):
         assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
 
 
+def test_render_arm_writes_a_picture(tmp_path):
+    """The README's picture: the arm commanded to θ_0 and rendered to a PNG of the size asked."""
+    import cv2
+
+    out = _load("render_arm.py")["main"](["--out", str(tmp_path / "arm.png"), "--width", "160", "--height", "120"])
+    image = cv2.imread(str(out))
+    assert image.shape == (120, 160, 3) and image.std() > 5  # not a blank frame
+
+
 def _refuse(name):
     raise ValueError(f"not strict JSON: {name}")

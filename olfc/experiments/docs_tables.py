@@ -26,6 +26,7 @@ from pathlib import Path
 __all__ = [
     "KINDS",
     "Block",
+    "bench_table",
     "find_blocks",
     "finding2_table",
     "main",
@@ -180,6 +181,32 @@ def structures_columns(runs: list[dict], sources: tuple[str, ...] = ()) -> list[
     return lines
 
 
+#: The timings of `bench` [ms] and their goals.
+_BENCH_ROWS = (
+    ("type_b_solve_ms", "Type B solve (Δl for one step)", "≤ 2 ms"),
+    ("type_b_tension_solve_ms", "Type B solve with the tensions as input (B_tension)", "—"),
+    ("online_update_ms", "online update (one learner update)", "—"),
+    ("type_a_step_ms", "Type A step", "—"),
+    ("bfc_step_ms", "BFC step (geometric)", "—"),
+)
+
+
+def bench_table(m: dict, source: str = "runs/all/bench/metrics.json") -> list[str]:
+    """The medians of `bench` [ms] with their goals; timings depend on the machine and its load."""
+    lines = [
+        f"From `{source}` (`olfc-experiment bench`, medians over {m.get('calls', '?')} calls, "
+        f"{m.get('torch_threads', '?')} torch thread(s)):",
+        "",
+        "| timing | median [ms] | goal |",
+        "|---|---|---|",
+    ]
+    for key, label, goal in _BENCH_ROWS:
+        if m.get(key) is not None:
+            met = "" if goal == "—" else (": met" if m[key] <= float(goal.split()[1]) else ": not met")
+            lines.append(f"| {label} | {m[key]:.2f} | {goal}{met} |")
+    return lines
+
+
 def _body_label(config: dict) -> str:
     from olfc.experiments.bfc import BFCConfig
 
@@ -231,6 +258,7 @@ KINDS: dict[str, Renderer] = {
     "structures-columns": lambda paths, names: structures_columns(
         [_json(p) for p in paths], tuple(f"runs/{n}" for n in names)
     ),
+    "bench": lambda paths, names: bench_table(_json(paths[0]), f"runs/{names[0]}"),
     "finding2": lambda paths, names: finding2_table([_json(p) for p in paths], tuple(f"runs/{n}" for n in names)),
 }
 
