@@ -125,9 +125,10 @@ def structures_table(m: dict, source: str = "runs/all/structures/metrics.json") 
     """Mean error [deg] after learning at N_trial = 0 / 1 / 2 / 5 / 10, peak tension [N] and, where measured,
     the error at t5 with 0–5 mm noise on the stored Δl, per controller of a `structures` run."""
     c = m.get("config", {})
+    dither = f", dithered settling {c['dither_deg']:g}°" if c.get("dither_deg") else ""
     lines = [
         f"From `{source}` (`olfc-experiment structures`, seed {m.get('seed')}, body seed {m.get('body_seed')}, "
-        f"θ_ref = ({c.get('target_deg', '?')})°):",
+        f"θ_ref = ({c.get('target_deg', '?')})°{dither}):",
         "",
         "| controller | t0 | t1 | t2 | t5 | t10 | peak N | with 0–5 mm noise, t5 |",
         "|---|---|---|---|---|---|---|---|",
