@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from olfc.experiments import docs_tables
-from olfc.experiments.docs_tables import find_blocks, parse_report, regenerate
+from olfc.experiments import docs_tables, results_tables
+from olfc.experiments.docs_tables import find_blocks, regenerate
+from olfc.experiments.results_tables import parse_report
 from stamp_task import report as stamp_report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,7 +90,7 @@ def test_report_rows_are_parsed_cell_by_cell():
 
 def test_the_structures_table_is_generated_from_its_metrics(tmp_path):
     """One row per controller: mean error at t0/t1/t2/t5/t10 [deg], peak [N], noisy t5 where measured."""
-    lines = docs_tables.structures_table(STRUCTURES, "runs/x/metrics.json")
+    lines = results_tables.structures_table(STRUCTURES, "runs/x/metrics.json")
     assert lines[-2] == "| BFC (geometric) | 11.4 | 7.8 | 7.1 | 5.0 | 0.8 | 449 | — |"
     assert lines[-1] == "| A (paper) | 10.9 | 7.4 | 6.5 | 3.0 | 4.9 | 528 | 11.4 |"
     assert "body seed 1" in lines[0]
