@@ -112,6 +112,12 @@ def test_report_table_has_a_verdict_per_finding(runs):
     rows = [line for line in text.splitlines() if line.startswith("| ") and line[2].isdigit()]
     assert [r[2] for r in rows] == list("123445678")
     assert all(any(f"| {v} |" in r for v in ("yes", "partly", "no")) for r in rows)
+    # the README's paper table reads this report: every finding, in order, with its verdict
+    from olfc.experiments.results_tables import paper_table, parse_report
+
+    parsed = parse_report(text)
+    assert [r["finding"][0] for r in parsed] == list("123445678")
+    assert len([line for line in paper_table(text) if line.startswith("| ") and line[2].isdigit()]) == 9
 
 
 def test_stamp_row_verdicts():
