@@ -95,12 +95,9 @@ def _pct(v):
 
 
 def _curve(run: dict | None) -> str:
-    curve = _g(run, "position_error_mm", default=[])
-    shown = [v for v in curve if v is not None]
-    if not shown:
-        return "n/a"
-    holds = len(curve) - len(shown)
-    return ", ".join(f"{v:.1f}" for v in shown) + f" (Σ {sum(shown):.0f}" + (f"; {holds} holds)" if holds else ")")
+    """The approach error per step [mm] (a held step repeats the last value; a step without a value is left out)."""
+    shown = [v for v in _g(run, "position_error_mm", default=[]) if v is not None]
+    return ", ".join(f"{v:.1f}" for v in shown) if shown else "n/a"
 
 
 def _imprint(imp: dict | None) -> str:
@@ -165,7 +162,7 @@ def stamp_runs_table(runs: list[dict], sources: tuple[str, ...]) -> list[str]:
             lambda m: f"{_stray(_g(m, 'before', 'imprint'))} / {_stray(_g(m, 'after', 'imprint'))}",
         ),
         row("aborted", lambda m: "yes: " + str(m.get("abort_reason")) if m.get("aborted") else "no"),
-        row("runtime", lambda m: _num(m.get("runtime_s"), 0, " s")),
+        row("runtime on the machine of the run (calibration included)", lambda m: _num(m.get("runtime_s"), 0, " s")),
     ]
 
 

@@ -119,7 +119,7 @@ def test_the_stamp_tables_render_whatever_the_run_recorded():
     sweep = stamp_report.sweep_table({"runs": [{"body_seed": 0, "marker_offset_mm": -15.0, "seed": 0}]}, "runs/s")
     assert sweep[-2].startswith("| 0 / -15 / 0 | n/a → n/a |")
     runs = stamp_report.stamp_runs_table([{"before": {"position_error_mm": [41.1, None, 4.0]}}], ("runs/t",))
-    assert "41.1, 4.0 (Σ 45; 1 holds)" in "\n".join(runs)
+    assert "| before: approach [mm] | 41.1, 4.0 |" in "\n".join(runs)
     vision = stamp_report.vision_table({}, {"frame_ms_median": 69.0}, ("a", "b"))
     assert any("69 ms" in line and "not met" in line for line in vision)
 
