@@ -91,10 +91,7 @@ class _Probe:
             self.misses.append((change, float(np.rad2deg(np.linalg.norm(np.asarray(after.theta) - theta_pred)))))
             self.controller.pending = None
         theta, f = self.arm.true_theta(), np.asarray(after.tension, float)
-        h = 1e-5
-        probes = [theta + h * e for e in np.eye(5)] + [theta - h * e for e in np.eye(5)]
-        paths = self.arm.path_lengths(np.vstack(probes))
-        g_true = ((paths[:5] - paths[5:]) / (2 * h)).T  # (10, 5) [m/rad]
+        g_true = self.arm.moment_arms(theta)  # (10, 5) [m/rad]
         st = self.controller.statics
         design = -(st.jacobian(after.theta) - g_true).T @ f
         learned = -(st.corrected_jacobian(after.theta) - g_true).T @ f

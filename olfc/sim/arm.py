@@ -381,6 +381,15 @@ class SimulatedArm:
             out[i] = d.ten_length[self._tendon_ids]
         return out
 
+    def moment_arms(self, theta: np.ndarray, step_rad: float = 1e-5) -> np.ndarray:
+        """True muscle Jacobian ∂l/∂θ [m/rad], (10, 5), at the posture `theta` [rad], (5,): central
+        differences of `path_lengths` (ground truth, for metrics and tests)."""
+        theta = np.asarray(theta, dtype=float)
+        probes = [theta + step_rad * e for e in np.eye(len(theta))] + [theta - step_rad * e for e in np.eye(len(theta))]
+        paths = self.path_lengths(np.vstack(probes))
+        n = len(theta)
+        return ((paths[:n] - paths[n:]) / (2 * step_rad)).T
+
     # ----------------------------------------------------------------------------- internals
     def _validate(self, length_ref: np.ndarray, duration: float) -> np.ndarray:
         try:

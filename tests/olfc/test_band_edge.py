@@ -70,9 +70,7 @@ def test_learned_moment_arms_approach_the_true_body(arm_geo):
     for _ in range(20):
         offset = np.deg2rad(rng.uniform(-8.0, 8.0, 5))
         statics.observe_rest(arm.command(geo.motor_lengths(THETA_0 + offset) - 0.004))
-    h = 1e-5
-    paths = arm.path_lengths(np.vstack([THETA_0 + h * e for e in np.eye(5)] + [THETA_0 - h * e for e in np.eye(5)]))
-    true = ((paths[:5] - paths[5:]) / (2 * h)).T  # (10, 5) [m/rad]
+    true = arm.moment_arms(THETA_0)  # (10, 5) [m/rad]
     design_error = np.sqrt(np.mean((statics.jacobian(THETA_0) - true) ** 2, axis=0))
     learned_error = np.sqrt(np.mean((statics.corrected_jacobian(THETA_0) - true) ** 2, axis=0))
     assert np.all(learned_error < 0.3 * design_error), (learned_error, design_error)
