@@ -8,6 +8,11 @@ always run) and the oracle (simulation only: it tries its commands on the true b
 one-step foresight, a greedy search and never a deployable controller). The default learned controller is
 also evaluated after only `moonshot_episodes` learning episodes.
 
+Each setup is a run of `olfc.experiments.fanout` in `OUT/setups/body<seed>_target<k>/` (after one run per
+pretrained network in `OUT/pretrain/<variant>/`, which fills the network cache): `--jobs N` runs N at a time
+(`--backend ray` on Ray), a rerun keeps the setups finished with the same options, `--merge OUT` rebuilds the
+summary from the finished setups (docs/parallel_runs.md).
+
 Summary per controller (`summary_table`): `never_worse_setups` (setups where mean_deg[k] ≤ BFC's +
 0.1° for every k = 1..trials), `tension_ok_setups` (peak ≤ 1.05 × BFC's), `n_setups`, `mean_deg`
 (averaged over setups), `trials_to_1deg_median`, `learn_episodes_to_converge_median`.
@@ -15,31 +20,39 @@ Summary per controller (`summary_table`): `never_worse_setups` (setups where mea
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from olfc.errors import ConfigError
+from olfc.errors import ConfigError, OlfcError
+from olfc.experiments.benchmark_report import plot_benchmark, render_page
+from olfc.experiments.benchmark_summary import summary_table
 from olfc.experiments.common import make_arm
+from olfc.experiments.fanout import FanoutOptions, RunSpec, collect, run_all, write_plan
 from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import bfc_controller
-from olfc.experiments.report import plt, save_figure
 from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import START_RANGE_DEG, THETA_0_DEG, ProtocolConfig, draw_starts, parse_target_deg, run_graph
 from olfc.sim.oracle import OracleController
 from olfc.variants import DEFAULT_LEARNED, PAPER_VARIANTS, VARIANTS, make_learned
 
-__all__ = ["BenchmarkConfig", "default_targets_deg", "run", "summary_table"]
+__all__ = [
+    "BenchmarkConfig",
+    "PretrainRun",
+    "SetupRun",
+    "default_targets_deg",
+    "pretrain_run",
+    "run",
+    "setup_run",
+    "summary_table",
+]
 
 #: Seed of the two default targets drawn from the start box (fixed, so the default grid never moves).
 TARGET_SEED = 0
-#: Tolerances of the summary [deg] and [×].
-NEVER_WORSE_MARGIN_DEG = 0.1
-TENSION_MARGIN = 1.05
 #: A learning episode has converged when its last error is at most this [deg].
 CONVERGE_DEG = 2.0
 
@@ -177,81 +190,99 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
     }
 
 
-def summary_table(setups: list[dict], default_learned: str = DEFAULT_LEARNED) -> dict:
-    """The benchmark summary of `setups` (see the module docstring); BFC is the reference row."""
-    names = list(dict.fromkeys(n for s in setups for n in s["controllers"]))
-    out: dict = {"default_learned": default_learned, "reference": "BFC"}
-    for name in names:
-        have = [s for s in setups if name in s["controllers"]]
-        never_worse = tension_ok = 0
-        to_1deg, to_converge, curves = [], [], []
-        for s in have:
-            row, bfc = s["controllers"][name], s["controllers"]["BFC"]
-            mean, ref = np.asarray(row["mean_deg"], float), np.asarray(bfc["mean_deg"], float)
-            never_worse += int(np.all(mean[1:] <= ref[1:] + NEVER_WORSE_MARGIN_DEG))
-            tension_ok += int(row["peak_tension_N"] <= TENSION_MARGIN * bfc["peak_tension_N"])
-            hit = np.flatnonzero(mean <= 1.0)
-            to_1deg.append(float(hit[0]) if hit.size else np.inf)
-            if "learn_episodes_to_converge" in row:
-                c = row["learn_episodes_to_converge"]
-                to_converge.append(np.inf if c is None else float(c))
-            curves.append(mean)
-        out[name] = {
-            "n_setups": len(have),
-            "never_worse_setups": never_worse,
-            "tension_ok_setups": tension_ok,
-            "mean_deg": np.mean(curves, axis=0),
-            "trials_to_1deg_median": _median(to_1deg),
-            "learn_episodes_to_converge_median": _median(to_converge) if to_converge else None,
-        }
-    return out
+#: Options a setup does not depend on: the grid (each setup has its own body and target) and the cache folder.
+_GRID_FIELDS = ("body_seeds", "targets", "cache_dir")
+#: The plan's tool name (`fanout.write_plan`).
+TOOL = "olfc-experiment benchmark"
 
 
-def _median(values: list[float]) -> float | None:
-    """Median with 'never' as +inf; None when the median itself is never."""
-    m = float(np.median(values)) if values else np.inf
-    return m if np.isfinite(m) else None
+@dataclass(frozen=True)
+class SetupRun:
+    """One setup of the benchmark: the body seed, the target [rad] and every option but the grid's."""
+
+    body_seed: int
+    target_rad: tuple
+    options: dict
+
+    def config(self, cache_dir: str) -> BenchmarkConfig:
+        return BenchmarkConfig(**self.options, body_seeds=str(self.body_seed), cache_dir=cache_dir)
 
 
-def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
+@dataclass(frozen=True)
+class PretrainRun:
+    """The pretraining of one learned variant's network (fills the cache the setups load from)."""
+
+    variant: str
+    body_seed: int
+    options: dict
+
+
+def setup_run(run: SetupRun, run_dir: Path, cache_dir: str) -> None:
+    """Fan-out run: one setup (`_setup`) into `run_dir/metrics.json` as `setup`."""
+    record = Run("benchmark-setup", run, run_dir)
+    record.write({"setup": _setup(run.config(cache_dir), run.body_seed, np.asarray(run.target_rad), progress=False)})
+
+
+def pretrain_run(run: PretrainRun, run_dir: Path, cache_dir: str) -> None:
+    """Fan-out run: pretrain (or load) `run.variant`'s network into the cache; records the time it took."""
+    config = BenchmarkConfig(**run.options, body_seeds=str(run.body_seed), cache_dir=cache_dir)
+    pretrain = PretrainConfig(samples=config.pretrain_samples, epochs=config.pretrain_epochs)
+    _, geo = make_arm(run.body_seed, config.seed)
+    make_learned(run.variant, geo, Path(cache_dir), config.seed, pretrain=pretrain)
+    Run("benchmark-pretrain", run, run_dir).write({"variant": run.variant})
+
+
+def _specs(config: BenchmarkConfig) -> tuple[list[RunSpec], list[RunSpec]]:
+    """The pretraining runs (learned variants with a network) and the setup runs (body × target)."""
+    options = {k: v for k, v in dataclasses.asdict(config).items() if k not in _GRID_FIELDS}
+    extra = {"cache_dir": str(Path(config.cache_dir).resolve())}
+    first = config.body_seed_list()[0]
+    pretrain = [
+        RunSpec(f"pretrain/{v}", pretrain_run, PretrainRun(v, first, options), extra)
+        for v in config.variant_list()
+        if v != "band_edge"  # the only one without a network
+    ]
+    setups = [
+        RunSpec(f"setups/body{b}_target{k}", setup_run, SetupRun(b, tuple(map(float, t)), options), extra)
+        for b in config.body_seed_list()
+        for k, t in enumerate(config.target_list())
+    ]
+    return pretrain, setups
+
+
+def run(
+    config: BenchmarkConfig,
+    out_dir: Path,
+    progress: bool = True,
+    fanout: FanoutOptions | None = None,
+    merge: bool = False,
+) -> dict:
+    """The benchmark into `out_dir` (see the module docstring); `fanout` says how the setups run (default: one
+    after another in this process); `merge` runs nothing and summarises the setups finished in `out_dir`."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     record = Run("benchmark", config, out_dir)
-    grid = [(b, t) for b in config.body_seed_list() for t in config.target_list()]
-    setups = []
-    for body_seed, theta_ref in tqdm(grid, desc="benchmark setups", disable=not progress):
-        setups.append(_setup(config, body_seed, theta_ref, progress=False))
+    options = dataclasses.replace(fanout or FanoutOptions(), progress=progress)
+    pretrain, specs = _specs(config)
+    info: dict = {"jobs": options.jobs, "backend": options.backend}
+    if merge:
+        done, missing, _ = collect(specs, out_dir)
+        if not done:
+            raise OlfcError(f"--merge {out_dir}: no finished setup to merge (of {len(specs)})")
+        info = {"merged": True, "missing_runs": missing}
+        setups = [done[s.name]["setup"] for s in specs if s.name in done]
+    else:
+        write_plan(out_dir, TOOL, dataclasses.asdict(config))
+        run_all(pretrain, out_dir, options, desc="benchmark pretraining")
+        setups = [m["setup"] for m in run_all(specs, out_dir, options, desc="benchmark setups")]
     metrics = {
         "setups": setups,
         "summary": summary_table(setups),
         "oracle": "simulation only: best of the oracle's rollouts on the true body per step (one-step foresight)",
         "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
     }
-    _plot(out_dir, metrics)
-    metrics = record.write(metrics)
+    plot_benchmark(out_dir, metrics)
+    metrics = record.write(metrics, fanout=info)
     path = record.path
-    from olfc.experiments.benchmark_report import render_page
-
     (out_dir / "benchmark.md").write_text(render_page(json.loads(path.read_text()), str(path)))
     return metrics
-
-
-def _plot(out_dir: Path, m: dict) -> None:
-    setups = m["setups"]
-    n = len(setups)
-    cols = min(3, n)
-    rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
-    for ax, s in zip(axes.ravel(), setups, strict=False):
-        for i, (name, row) in enumerate(s["controllers"].items()):
-            style = {"BFC": "k-", "oracle": "k:"}.get(name, f"C{i}-")
-            ax.plot(np.asarray(row["mean_deg"]), style, label=name, lw=2 if name == DEFAULT_LEARNED else 1)
-        ax.set_yscale("log")
-        ax.set_title(f"body {s['body_seed']}, θ_ref {np.round(s['target_deg']).astype(int).tolist()}", fontsize=8)
-        ax.set_xlabel("N_trial")
-        ax.grid(alpha=0.3, which="both")
-    for ax in axes.ravel()[n:]:
-        ax.axis("off")
-    axes[0, 0].set_ylabel("mean ‖θ_ref − θ‖₂ [deg]")
-    axes[0, 0].legend(fontsize=6)
-    save_figure(fig, out_dir, "benchmark.png")

@@ -12,7 +12,12 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["goal_lines", "render_page", "summary_rows"]
+import numpy as np
+
+from olfc.experiments.report import plt, save_figure
+from olfc.variants import DEFAULT_LEARNED
+
+__all__ = ["goal_lines", "plot_benchmark", "render_page", "summary_rows"]
 
 _TRIALS = (1, 2, 5, 10)
 
@@ -152,6 +157,27 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def plot_benchmark(out_dir: Path, m: dict) -> None:
+    """`out_dir/benchmark.png`: the mean error per trial of every controller, one panel per setup."""
+    setups = m["setups"]
+    n = len(setups)
+    cols = min(3, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, s in zip(axes.ravel(), setups, strict=False):
+        for i, (name, row) in enumerate(s["controllers"].items()):
+            style = {"BFC": "k-", "oracle": "k:"}.get(name, f"C{i}-")
+            ax.plot(np.asarray(row["mean_deg"]), style, label=name, lw=2 if name == DEFAULT_LEARNED else 1)
+        ax.set_yscale("log")
+        ax.set_title(f"body {s['body_seed']}, θ_ref {np.round(s['target_deg']).astype(int).tolist()}", fontsize=8)
+        ax.set_xlabel("N_trial")
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    axes[0, 0].set_ylabel("mean ‖θ_ref − θ‖₂ [deg]")
+    axes[0, 0].legend(fontsize=6)
+    save_figure(fig, out_dir, "benchmark.png")
+
+
 if __name__ == "__main__":
     sys.exit(main())
-

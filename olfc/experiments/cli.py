@@ -3,7 +3,8 @@
 Options are generated from each experiment's frozen config dataclass (field name with dashes,
 help text from the field metadata). Exit codes: 0 done; 1 the run failed (one-line reason on stderr
 and `status` / `status_reason` in `OUT/metrics.json`); 2 bad input (one-line error), found before
-any work starts: the config, `--out` and `--cache-dir` are checked first.
+any work starts: the config, `--out` and `--cache-dir` are checked first. `benchmark` also takes
+`--jobs`, `--backend`, `--address` and `--merge` (olfc.experiments.fanout, docs/parallel_runs.md).
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ from olfc.experiments import (
     situations,
     structures,
 )
+from olfc.experiments.fanout import add_fanout_options, fanout_options, read_plan
 from olfc.experiments.harness import join_negative_values
 from olfc.experiments.report import to_jsonable
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
-__all__ = ["EXPERIMENTS", "join_negative_values", "main"]
+__all__ = ["EXPERIMENTS", "FANOUT_EXPERIMENTS", "join_negative_values", "main"]
 
 #: name -> (config class, run function, one-line description)
 EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
@@ -78,6 +80,8 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
     "bench": (bench.BenchConfig, bench.run, "median Type B solve, online update, Type A and BFC step times [ms]"),
     "all": (report_all.AllConfig, report_all.run, "every experiment into one folder with report.md"),
 }
+#: Experiments whose runs fan out (`--jobs`, `--backend`, `--address`, `--merge`; see olfc.experiments.fanout).
+FANOUT_EXPERIMENTS = {"benchmark": benchmark.TOOL}
 
 
 def _add_config_options(parser: argparse.ArgumentParser, config_cls: type) -> None:
@@ -101,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", type=Path, default=Path("runs") / name, help="output folder (default: %(default)s)")
         p.add_argument("--no-progress", action="store_true", help="hide progress bars")
         _add_config_options(p, config_cls)
+        if name in FANOUT_EXPERIMENTS:
+            add_fanout_options(p)
     return parser
 
 
@@ -141,7 +147,14 @@ def main(argv: list[str] | None = None) -> int:
     config_cls, run, _ = EXPERIMENTS[args.name]
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(config_cls)}
     prog = f"olfc-experiment {args.name}"
+    fanout: dict = {}
     try:
+        if args.name in FANOUT_EXPERIMENTS:
+            fanout = {"fanout": fanout_options(args), "merge": args.merge is not None}
+            if args.merge is not None:  # the options of the run being merged
+                plan = read_plan(args.merge, FANOUT_EXPERIMENTS[args.name])
+                values = {f.name: plan[f.name] for f in dataclasses.fields(config_cls) if f.name in plan}
+                args.out = args.merge
         config = config_cls(**values)
         check_fields(config)
         prepare_dir(args.out, "--out")
@@ -151,7 +164,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        metrics = run(config, args.out, progress=not args.no_progress)
+        metrics = run(config, args.out, progress=not args.no_progress, **fanout)
+    except KeyboardInterrupt:
+        print(
+            f"{prog}: interrupted; the finished runs in {args.out} are kept (the same command resumes)", file=sys.stderr
+        )
+        return EXIT_FAILED
     except ConfigError as exc:  # bad input only the run could see (e.g. a target outside the joint limits)
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -33,6 +33,7 @@ __all__ = [
     "setup",
 ]
 
+
 def bfc_controller(geo: GeometricModel) -> FeedbackController:
     """The BFC baseline of the OLFC experiments (geometric BFC)."""
     return GeometricFeedback(geo)

@@ -1,0 +1,324 @@
+"""Fan-out of independent runs: one folder and one metrics.json per run, resumable, on local processes or Ray.
+
+A tool that repeats one experiment over a grid (`stamp-sweep`: body × desk offset × seed; `olfc-experiment
+benchmark`: body × target) describes each cell as a `RunSpec`: a folder name under the output folder, a
+module-level function `fn(config, run_dir, **extra)` that writes `run_dir/metrics.json`, and the run's
+config. `run_all` runs the specs and returns every run's metrics (loaded from its metrics.json) in spec order.
+
+- **Resume.** A run is finished when its metrics.json holds `config_hash`, the hash of its function and its
+  config (`config_hash`); `run_all` stamps it there after the function returns, atomically. A finished run
+  with the same hash is skipped; one with another hash is run again (and said so on stderr). A run that was
+  interrupted, killed or failed has no hash and runs again. `extra` (paths, the network cache) is not hashed.
+- **Determinism.** Each run starts from its own seed (torch, numpy's and Python's global generators seeded
+  from its hash) on one thread (`torch.set_num_threads(1)`; `OMP_NUM_THREADS=1` etc. in worker processes),
+  so its numbers do not depend on `jobs`, on the backend or on what ran before it in the process.
+- **Backends.** `jobs=1` on the local backend runs in this process, one run after another. `jobs>1` starts
+  that many spawned processes (`concurrent.futures.ProcessPoolExecutor`); `backend="ray"` sends each run as a
+  Ray task to a local Ray instance or, with `address`, a running cluster (every node must see the output
+  folder and have the package installed). `jobs=0` means one per CPU (of this machine, or of the cluster).
+- **Failures.** A failed run writes `status: failed`, its reason and traceback into its metrics.json; no new
+  run starts, the running ones finish, and `RunFailedError` names it. Ctrl-C or a killed worker loses only the
+  runs in progress.
+- **Merge.** `write_plan` records the tool's options in `OUT/fanout.json`; `read_plan` gives them back, so
+  `--merge OUT` rebuilds the summary from the finished runs (`collect`) without running anything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import random
+import sys
+import traceback
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from olfc.errors import OlfcError
+from olfc.experiments.report import to_jsonable
+from olfc.outputs import write_status, write_text_atomic
+
+__all__ = [
+    "BACKENDS",
+    "FanoutError",
+    "FanoutOptions",
+    "RunFailedError",
+    "RunSpec",
+    "add_fanout_options",
+    "collect",
+    "config_hash",
+    "fanout_options",
+    "read_plan",
+    "run_all",
+    "write_plan",
+]
+
+BACKENDS = ("local", "ray")
+#: The plan file of a fanned-out tool in its output folder.
+PLAN_FILE = "fanout.json"
+#: Environment of every worker process: one thread per BLAS / OpenMP pool.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+class FanoutError(OlfcError):
+    """Bad fan-out options, a missing plan, or a worker that died."""
+
+
+class RunFailedError(OlfcError):
+    """A run of the fan-out failed; the message is its reason followed by the run's folder name."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: its folder `name` under the output folder, `fn(config, run_dir, **extra)` (a module-level
+    function that writes `run_dir/metrics.json`) and its `config` (hashed); `extra` is passed along unhashed."""
+
+    name: str
+    fn: Callable[..., Any]
+    config: Any
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def config_hash(self) -> str:
+        return config_hash(self.fn, self.config)
+
+
+@dataclass(frozen=True)
+class FanoutOptions:
+    """How to run the runs: `jobs` at a time (0: one per CPU) on `backend`; Ray at `address` (None: local)."""
+
+    jobs: int = 1
+    backend: str = "local"
+    address: str | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.jobs < 0:
+            raise FanoutError(f"--jobs must be an integer >= 0 (0: one per CPU), got {self.jobs}")
+        if self.backend not in BACKENDS:
+            raise FanoutError(f"--backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.address and self.backend != "ray":
+            raise FanoutError("--address needs --backend ray")
+
+
+def config_hash(fn: Callable, config: Any) -> str:
+    """Hash of a run: `fn`'s qualified name and `config` as canonical JSON (16 hex digits)."""
+    text = json.dumps({"run": f"{fn.__module__}.{fn.__qualname__}", "config": to_jsonable(config)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def add_fanout_options(parser: argparse.ArgumentParser) -> None:
+    """`--jobs`, `--backend`, `--address` and `--merge` (see the module docstring)."""
+    g = parser.add_argument_group("parallel runs (see docs/parallel_runs.md)")
+    g.add_argument("--jobs", type=int, default=1, help="runs at a time (0: one per CPU; default 1)")
+    g.add_argument("--backend", choices=BACKENDS, default="local", help="local processes or Ray (default local)")
+    g.add_argument("--address", default=None, help="address of a running Ray cluster (default: start a local one)")
+    g.add_argument("--merge", type=Path, default=None, metavar="DIR", help="rebuild DIR's summary, run nothing")
+
+
+def fanout_options(args: argparse.Namespace) -> FanoutOptions:
+    """The `FanoutOptions` of parsed `add_fanout_options` arguments (`FanoutError` for bad values)."""
+    return FanoutOptions(args.jobs, args.backend, args.address, not getattr(args, "no_progress", False))
+
+
+def write_plan(out_dir: Path, tool: str, config: dict) -> Path:
+    """Record `tool` and its `config` (JSON) in `out_dir/fanout.json` for `--merge`."""
+    path = Path(out_dir) / PLAN_FILE
+    return write_text_atomic(path, json.dumps(to_jsonable({"tool": tool, "config": config}), indent=1) + "\n")
+
+
+def read_plan(out_dir: Path, tool: str) -> dict:
+    """The config `write_plan` recorded in `out_dir` for `tool`; `FanoutError` if there is none."""
+    path = Path(out_dir) / PLAN_FILE
+    try:
+        plan = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise FanoutError(f"--merge {out_dir}: no readable {PLAN_FILE} (not an output folder of {tool})") from exc
+    if not isinstance(plan, dict) or plan.get("tool") != tool or not isinstance(plan.get("config"), dict):
+        raise FanoutError(f"--merge {out_dir}: {path.name} was written by {plan.get('tool')!r}, not {tool}")
+    return plan["config"]
+
+
+def _load(run_dir: Path) -> dict | None:
+    try:
+        metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return metrics if isinstance(metrics, dict) else None
+
+
+def collect(specs: list[RunSpec], out_dir: Path) -> tuple[dict[str, dict], list[str], list[str]]:
+    """The finished runs' metrics by name, the names of runs not finished, and those finished with another
+    config hash (stale)."""
+    done, missing, stale = {}, [], []
+    for spec in specs:
+        m = _load(Path(out_dir) / spec.name)
+        if m is not None and m.get("config_hash") == spec.config_hash:
+            done[spec.name] = m
+        else:
+            missing.append(spec.name)
+            if m is not None and "config_hash" in m:
+                stale.append(spec.name)
+    return done, missing, stale
+
+
+@contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    """`values` in os.environ while the block runs (inherited by the processes it starts)."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def execute(spec: RunSpec, out_dir: str) -> tuple[str, str | None]:
+    """Run `spec` in `out_dir` seeded from its hash on one torch thread; stamp its hash into its metrics.json.
+    Returns (name, None) or (name, reason) when it failed (reason, traceback in its metrics.json)."""
+    import torch
+
+    run_dir, digest = Path(out_dir) / spec.name, spec.config_hash
+    seed = int(digest[:8], 16)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    torch.manual_seed(seed)
+    np.random.seed(seed)  # noqa: NPY002  (the global generator, for code that uses it)
+    random.seed(seed)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        spec.fn(spec.config, run_dir, **spec.extra)
+        metrics = _load(run_dir)
+        if metrics is None:
+            raise FanoutError(f"{spec.fn.__qualname__} wrote no metrics.json")
+        write_text_atomic(run_dir / "metrics.json", json.dumps({**metrics, "config_hash": digest}, indent=2) + "\n")
+        return spec.name, None
+    except Exception as exc:
+        reason = str(exc) if isinstance(exc, OlfcError) else f"{type(exc).__name__}: {exc}"
+        write_status(run_dir, "failed", reason, traceback=traceback.format_exc())
+        return spec.name, reason
+    finally:
+        torch.set_num_threads(threads)
+
+
+#: Called with (run name, failure reason or None) as each run ends; False: start no further run.
+Report = Callable[[str, "str | None"], bool]
+
+
+def _local(pending: list[RunSpec], out: str, jobs: int, report: Report) -> None:
+    if jobs == 1:
+        for spec in pending:
+            if not report(*execute(spec, out)):
+                return
+        return
+    with _environment(WORKER_ENV):
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
+    futures = {pool.submit(execute, spec, out): spec.name for spec in pending}
+    try:
+        remaining = set(futures)
+        while remaining:
+            finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            for f in finished:
+                if f.cancelled():
+                    continue
+                try:
+                    result = f.result()
+                except Exception as exc:  # BrokenProcessPool: a worker was killed
+                    raise FanoutError(f"a worker process died while running {futures[f]} ({exc})") from exc
+                if not report(*result):
+                    for g in remaining:
+                        g.cancel()  # the runs not started; the running ones finish
+    except BaseException:  # Ctrl-C or a dead worker: end the runs in progress (the finished ones are saved)
+        for f in futures:
+            f.cancel()
+        for p in list((getattr(pool, "_processes", None) or {}).values()):
+            if p.is_alive():
+                p.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ray(pending: list[RunSpec], out: str, jobs: int, address: str | None, report: Report) -> None:
+    try:
+        import ray
+    except ImportError as exc:
+        raise FanoutError("--backend ray needs ray: pip install 'olfc[ray]'") from exc
+    env = {"env_vars": {**WORKER_ENV, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}}
+    started = not ray.is_initialized()
+    if started:
+        kwargs = {"address": address} if address else {"num_cpus": jobs or os.cpu_count(), "include_dashboard": False}
+        ray.init(runtime_env=env, log_to_driver=False, **kwargs)
+    queue, running = list(pending), {}
+    try:
+        window = jobs or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        remote = ray.remote(num_cpus=1)(execute)
+        while queue or running:
+            while queue and len(running) < window:
+                spec = queue.pop(0)
+                running[remote.remote(spec, out)] = spec.name
+            ready, _ = ray.wait(list(running), num_returns=1)
+            name = running.pop(ready[0])
+            try:
+                result = ray.get(ready[0])
+            except Exception as exc:  # the worker died (`execute` returns the run's own failures)
+                raise FanoutError(f"the Ray worker running {name} failed: {exc}") from exc
+            if not report(*result):
+                queue.clear()
+    finally:
+        for ref in running:
+            ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
+
+
+def run_all(specs: list[RunSpec], out_dir: Path, options: FanoutOptions = FanoutOptions(), desc: str = "runs") -> list:
+    """Run the unfinished `specs` (see the module docstring) and return every run's metrics in spec order.
+    `RunFailedError` names the first run that failed, after the runs in progress have finished."""
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise FanoutError(f"run names must be unique, got {names}")
+    out = str(Path(out_dir).resolve())
+    done, missing, stale = collect(specs, out_dir)
+    if done:
+        print(f"{desc}: {len(done)} of {len(specs)} runs already finished, kept", file=sys.stderr)
+    if stale:
+        print(f"{desc}: config changed, running again: {', '.join(stale)}", file=sys.stderr)
+    pending = [s for s in specs if s.name in set(missing)]
+    failures: list[tuple[str, str]] = []
+    if pending:
+        bar = tqdm(total=len(specs), initial=len(done), desc=desc, disable=not options.progress)
+
+        def report(name: str, reason: str | None) -> bool:
+            bar.update(1)
+            if reason is not None:
+                failures.append((name, reason))
+            return not failures
+
+        with bar:
+            if options.backend == "ray":
+                _ray(pending, out, options.jobs, options.address, report)
+            else:
+                jobs = options.jobs or os.cpu_count() or 1
+                _local(pending, out, min(jobs, len(pending)), report)
+    if failures:
+        name, reason = failures[0]
+        more = f"; {len(failures) - 1} more failed" if len(failures) > 1 else ""
+        raise RunFailedError(f"{reason} (run {name}{more})")
+    finished, missing, _ = collect(specs, out_dir)
+    if missing:
+        raise FanoutError(f"runs without a finished metrics.json: {missing}")
+    return [finished[n] for n in names]
