@@ -192,9 +192,9 @@ def test_the_variant_registry_lives_in_olfc():
 
 def test_the_applications_use_the_experiments_only_through_the_harness():
     """stamp_task and calibration reach `olfc.experiments` only through its harness (run record, metrics writer,
-    shared options) and the generated-tables machinery of the docs, never through an experiment or its shared
-    modules."""
-    allowed = {"olfc.experiments.harness", "olfc.experiments.docs_tables"}
+    shared options, the fan-out of runs) and the generated-tables machinery of the docs, never through an
+    experiment or its shared modules."""
+    allowed = {"olfc.experiments.harness", "olfc.experiments.fanout", "olfc.experiments.docs_tables"}
     for app in ("stamp_task", "calibration"):
         used = {e.split(" -> ")[1] for e in _imports_from(GRAPH, app, "olfc.experiments")}
         assert used <= allowed, sorted(used - allowed)

@@ -133,7 +133,8 @@ def fanout_options(args: argparse.Namespace) -> FanoutOptions:
 def write_plan(out_dir: Path, tool: str, config: dict) -> Path:
     """Record `tool` and its `config` (JSON) in `out_dir/fanout.json` for `--merge`."""
     path = Path(out_dir) / PLAN_FILE
-    return write_text_atomic(path, json.dumps(to_jsonable({"tool": tool, "config": config}), indent=1) + "\n")
+    text = json.dumps(to_jsonable({"tool": tool, "config": config}), indent=1, default=str)
+    return write_text_atomic(path, text + "\n")
 
 
 def read_plan(out_dir: Path, tool: str) -> dict:

@@ -161,5 +161,5 @@ def test_a_run_without_a_summary_still_exits_0(tmp_path, monkeypatch):
     from olfc.experiments import cli
 
     config_cls, _, desc = cli.EXPERIMENTS["benchmark"]
-    monkeypatch.setitem(cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True: {}, desc))
+    monkeypatch.setitem(cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True, **fanout: {}, desc))
     assert cli.main(["benchmark", "--out", str(tmp_path / "o"), "--cache-dir", str(tmp_path / "c")]) == 0

@@ -171,7 +171,10 @@ def test_sweep_exit_codes(tmp_path, capsys, monkeypatch):
     def fail(*args, **kwargs):
         raise OlfcError("the desk marker (id 0) is not visible")
 
-    monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda config, out_dir, progress=True: None)
+    def calibrate(config, out_dir, progress=True):
+        (out_dir / "metrics.json").write_text('{"experiment": "stamp-calibrate"}')
+
+    monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", calibrate)
     monkeypatch.setattr(cli, "run_task", fail)
     out = tmp_path / "sweep"
     (out / "calibration_body0").mkdir(parents=True)

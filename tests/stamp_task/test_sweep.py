@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from stamp_task.sweep import _padded_curves, curve_summary, summarise_run, sweep_main
+from stamp_task.sweep import sweep_main
+from stamp_task.sweep_summary import curve_summary, padded_curves, summarise_run
 
 
 def _metrics(before, after, center=1.5):
@@ -56,11 +57,11 @@ def test_curve_summary_counts_runs_below_at_every_step():
         _metrics([80.0, 40.0, 20.0, 3.0], [80.0, 30.0, 10.0, 6.0, 2.0]),  # above at step 3 (6 > padded 3)
         _metrics([80.0, 40.0, None, 10.0], [80.0, 50.0, 30.0, 5.0]),  # above at step 1; the hold is not counted
     ]
-    s = curve_summary([_padded_curves(m, 6) for m in runs])
+    s = curve_summary([padded_curves(m, 6) for m in runs])
     assert s["runs_every_step_after_le_before"] == 1
     assert s["step_fraction_after_le_before"] == pytest.approx([1.0, 2 / 3, 1.0, 2 / 3, 1.0, 1.0], abs=1e-3)
     assert s["median_curve_before_mm"][0] == 80.0 and s["median_curve_after_mm"][1] == 30.0
-    assert curve_summary([_padded_curves(_metrics([80.0, 40.0], None), 6)]) == {}
+    assert curve_summary([padded_curves(_metrics([80.0, 40.0], None), 6)]) == {}
 
 
 def test_bad_lists_exit_2(tmp_path, capsys):
