@@ -161,5 +161,47 @@ def test_a_run_without_a_summary_still_exits_0(tmp_path, monkeypatch):
     from olfc.experiments import cli
 
     config_cls, _, desc = cli.EXPERIMENTS["benchmark"]
-    monkeypatch.setitem(cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True, **fanout: {}, desc))
+    monkeypatch.setitem(
+        cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True, **fanout: {}, desc)
+    )
     assert cli.main(["benchmark", "--out", str(tmp_path / "o"), "--cache-dir", str(tmp_path / "c")]) == 0
+
+
+#: Fields that say when, where and how fast a run ran, not what it computed.
+_VOLATILE = {"runtime_s", "provenance", "wall_s", "fanout", "cache_dir"}
+
+
+def _strip(obj):
+    if isinstance(obj, dict):
+        return {k: _strip(v) for k, v in obj.items() if k not in _VOLATILE}
+    if isinstance(obj, list):
+        return [_strip(v) for v in obj]
+    return obj
+
+
+def test_two_jobs_give_the_sequential_setups_and_merge_rebuilds_the_summary(tmp_path, capsys):
+    """Each body × target setup is a run of its own: two processes write the per-setup metrics and the merged
+    metrics.json one process writes; `--merge` rebuilds the summary from the finished setups alone."""
+    from olfc.experiments import cli
+
+    tiny = ["--body-seeds", "0,1", "--targets", "30,-30,30,-60,30", "--learn-episodes", "1", "--eval-starts", "1"]
+    tiny += ["--trials", "2", "--oracle-starts", "0", "--moonshot-episodes", "1", "--pretrain-samples", "2000"]
+    tiny += ["--pretrain-epochs", "2", "--cache-dir", str(tmp_path / "cache"), "--no-progress"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert cli.main(["benchmark", "--out", str(one), *tiny]) == 0
+    assert cli.main(["benchmark", "--out", str(two), *tiny, "--jobs", "2"]) == 0
+    for name in ("setups/body0_target0", "setups/body1_target0"):
+        a, b = (json.loads((d / name / "metrics.json").read_text()) for d in (one, two))
+        assert _strip(a) == _strip(b), name
+    merged = json.loads((two / "metrics.json").read_text())
+    assert _strip(json.loads((one / "metrics.json").read_text())) == _strip(merged)
+    assert merged["fanout"] == {"jobs": 2, "backend": "local"} and len(merged["setups"]) == 2
+    (two / "metrics.json").unlink()
+    (two / "setups/body0_target0/metrics.json").unlink()
+    capsys.readouterr()
+    assert cli.main(["benchmark", "--merge", str(two), "--no-progress"]) == 0
+    partial = json.loads((two / "metrics.json").read_text())
+    assert [s["body_seed"] for s in partial["setups"]] == [1]
+    assert partial["fanout"]["missing_runs"] == ["setups/body0_target0"]
+    assert cli.main(["benchmark", "--merge", str(tmp_path / "none")]) == 2
+    assert "no readable fanout.json" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""The fan-out of runs on toy runs: resume by config hash, seeding, processes, failures, a killed worker, merge plans."""
+"""The fan-out of runs on toy runs: resume by config hash, seeding, processes, failures, a killed worker, plans."""
 
 from __future__ import annotations
 
@@ -144,5 +144,5 @@ def test_the_plan_is_read_back_only_by_its_tool(tmp_path):
     assert read_plan(tmp_path, "stamp-sweep") == {"out": "x", "seeds": [1, 2]}
     with pytest.raises(FanoutError, match="not olfc-experiment benchmark"):
         read_plan(tmp_path, "olfc-experiment benchmark")
-    with pytest.raises(FanoutError, match="no readable fanout.json"):
+    with pytest.raises(FanoutError, match=r"no readable fanout\.json"):
         read_plan(tmp_path / "missing", "stamp-sweep")
