@@ -12,21 +12,20 @@ config. `run_all` runs the specs and returns every run's metrics (loaded from it
 - **Determinism.** Each run starts from its own seed (torch, numpy's and Python's global generators seeded
   from its hash) on one thread (`torch.set_num_threads(1)`; `OMP_NUM_THREADS=1` etc. in worker processes),
   so its numbers do not depend on `jobs`, on the backend or on what ran before it in the process.
-- **Backends.** `jobs=1` on the local backend runs in this process, one run after another. `jobs>1` starts
-  that many spawned processes (`concurrent.futures.ProcessPoolExecutor`); `backend="ray"` sends each run as a
-  Ray task to a local Ray instance or, with `address`, a running cluster (every node must see the output
-  folder and have the package installed). `jobs=0` means one per CPU (of this machine, or of the cluster).
-- **Failures.** A failed run writes `status: failed`, its reason and traceback into its metrics.json; no new
-  run starts, the running ones finish, and `RunFailedError` names it. Ctrl-C or a killed worker loses only the
-  runs in progress.
-- **Merge.** `write_plan` records the tool's options in `OUT/fanout.json`; `read_plan` gives them back, so
-  `--merge OUT` rebuilds the summary from the finished runs (`collect`) without running anything.
+- **Backends.** `jobs=1` (local) runs in this process; `jobs>1` in that many spawned processes; `backend="ray"`
+  as Ray tasks, on a local instance or the cluster at `address`; `jobs=0`: one per CPU.
+- **Failures.** A failed run records `status: failed` and its traceback in its metrics.json; no new run
+  starts and `RunFailedError` names it. Ctrl-C or a killed worker loses only the runs in progress.
+- **Merge.** `write_plan` / `read_plan`: the tool's options in `OUT/fanout.json`, for `--merge OUT`.
+
+Usage, folders and the cluster's requirements: docs/parallel_runs.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
 import json
 import os
 import random
@@ -108,6 +107,8 @@ class FanoutOptions:
             raise FanoutError(f"--backend must be one of {BACKENDS}, got {self.backend!r}")
         if self.address and self.backend != "ray":
             raise FanoutError("--address needs --backend ray")
+        if self.backend == "ray" and importlib.util.find_spec("ray") is None:
+            raise FanoutError("--backend ray needs ray: pip install 'olfc[ray]'")
 
 
 def config_hash(fn: Callable, config: Any) -> str:
@@ -225,9 +226,9 @@ def _local(pending: list[RunSpec], out: str, jobs: int, report: Report) -> None:
             if not report(*execute(spec, out)):
                 return
         return
-    with _environment(WORKER_ENV):
+    with _environment(WORKER_ENV):  # the workers start in `submit`
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
-    futures = {pool.submit(execute, spec, out): spec.name for spec in pending}
+        futures = {pool.submit(execute, spec, out): spec.name for spec in pending}
     try:
         remaining = set(futures)
         while remaining:

@@ -42,6 +42,7 @@ def draw(config: dict, run_dir: Path) -> None:
         "python": random.random(),
         "torch": float(torch.rand(1)),
         "torch_threads": torch.get_num_threads(),
+        "omp_threads": os.environ.get("OMP_NUM_THREADS"),
     }
     (run_dir / "metrics.json").write_text(json.dumps(values))
     with open(run_dir.parent / "calls.txt", "a") as fh:
@@ -62,7 +63,7 @@ def _calls(out: Path) -> list[str]:
 
 
 def _results(metrics: list[dict]) -> list[dict]:
-    return [{k: v for k, v in m.items() if k != "config_hash"} for m in metrics]
+    return [{k: v for k, v in m.items() if k not in ("config_hash", "omp_threads")} for m in metrics]
 
 
 def test_the_config_hash_depends_on_the_config_and_the_function_only():
@@ -88,13 +89,15 @@ def test_a_rerun_skips_finished_runs_and_reruns_missing_or_changed_ones(tmp_path
     assert "config changed, running again: run2" in capsys.readouterr().err
 
 
-def test_results_do_not_depend_on_the_number_of_processes(tmp_path):
-    """Each run seeds the global generators from its own hash and runs on one torch thread: two spawned
-    processes give the numbers one process gives, in spec order."""
+def test_results_do_not_depend_on_the_number_of_processes(tmp_path, monkeypatch):
+    """Each run seeds the global generators from its own hash and runs on one torch thread (and one OpenMP
+    thread in a worker process): two spawned processes give the numbers one process gives, in spec order."""
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     one = run_all(_specs(4), tmp_path / "one", FanoutOptions(jobs=1, progress=False))
     two = run_all(_specs(4), tmp_path / "two", FanoutOptions(jobs=2, progress=False))
     assert _results(one) == _results(two)
     assert [m["x"] for m in two] == [0, 1, 2, 3] and {m["torch_threads"] for m in two} == {1}
+    assert {m["omp_threads"] for m in two} == {"1"} and os.environ.get("OMP_NUM_THREADS") is None
     assert len({m["numpy"] for m in one}) == 4  # each run has its own seed
 
 
