@@ -386,7 +386,7 @@ def test_experiment_cli_options_give_exit_0_or_2(data, tmp_path_factory):
             argv += [flag, data.draw(value)]
     ran = []
     original = cli.EXPERIMENTS[name]
-    cli.EXPERIMENTS[name] = (config_cls, lambda config, out, progress=True: ran.append(config) or {}, desc)
+    cli.EXPERIMENTS[name] = (config_cls, lambda config, out, progress=True, **fanout: ran.append(config) or {}, desc)
     try:
         code = cli.main(argv)
     except SystemExit as exc:  # argparse: a value of the wrong type
