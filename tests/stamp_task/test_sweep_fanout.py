@@ -3,6 +3,7 @@ do not depend on --jobs or the backend, a rerun resumes, --merge rebuilds the su
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -67,8 +68,9 @@ def test_two_jobs_give_the_sequential_sweeps_metrics(sequential, tmp_path):
     assert json.loads((out / "metrics.json").read_text())["fanout"] == {"jobs": 2, "backend": "local"}
 
 
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed (pip install 'olfc[ray]')")
 def test_the_ray_backend_gives_the_sequential_sweeps_metrics(sequential, tmp_path):
-    pytest.importorskip("ray", reason="ray is not installed (pip install 'olfc[ray]')")
+    """A local Ray instance with two workers gives the sequential sweep's metrics."""
     out = _with_calibration(sequential, tmp_path / "ray")
     assert _sweep(out, sequential.parent / "cache", "--jobs", "2", "--backend", "ray") == 0
     _assert_same_runs(sequential, out)
