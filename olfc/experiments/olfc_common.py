@@ -33,7 +33,6 @@ __all__ = [
     "setup",
 ]
 
-
 def bfc_controller(geo: GeometricModel) -> FeedbackController:
     """The BFC baseline of the OLFC experiments (geometric BFC)."""
     return GeometricFeedback(geo)
