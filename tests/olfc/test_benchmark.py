@@ -1,6 +1,7 @@
 """The benchmark's summary, computed as defined, on a small synthetic table; its options; a tiny run."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -189,6 +190,7 @@ def test_two_jobs_give_the_sequential_setups_and_merge_rebuilds_the_summary(tmp_
     tiny += ["--pretrain-epochs", "2", "--cache-dir", str(tmp_path / "cache"), "--no-progress"]
     one, two = tmp_path / "one", tmp_path / "two"
     assert cli.main(["benchmark", "--out", str(one), *tiny]) == 0
+    shutil.copytree(one / "pretrain", two / "pretrain")  # finished pretraining runs are kept: one pool, for the setups
     assert cli.main(["benchmark", "--out", str(two), *tiny, "--jobs", "2"]) == 0
     for name in ("setups/body0_target0", "setups/body1_target0"):
         a, b = (json.loads((d / name / "metrics.json").read_text()) for d in (one, two))
