@@ -3,6 +3,10 @@
 A body is commanded by target motor-side muscle lengths and reports joint angles (if it has joint
 sensors), muscle lengths and tensions. Everything is SI: lengths in m, angles in rad, tensions in N,
 time in s. A real robot implements `MusculoskeletalBody` exactly as `olfc.sim.SimulatedArm` does.
+
+Sizes are the body's own: J = len(joint_names) joints, M = len(muscle_names) muscles, in the order of
+its design (`olfc.design.Design`: the default is the paper's 5-joint, 10-muscle left arm); every θ
+vector is (J,), every l, f vector (M,).
 """
 
 from __future__ import annotations
@@ -12,34 +16,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = [
-    "JOINT_LIMITS_DEG",
-    "JOINT_NAMES",
-    "MUSCLE_NAMES",
-    "BodyState",
-    "MusculoskeletalBody",
-]
-
-#: Joint order of every θ vector: shoulder roll, pitch, yaw; elbow pitch, yaw.
-JOINT_NAMES: tuple[str, ...] = ("S-r", "S-p", "S-y", "E-p", "E-y")
-
-#: Muscle order of every l, f vector (paper: #1 .. #10).
-MUSCLE_NAMES: tuple[str, ...] = (
-    "deltoid_anterior",
-    "deltoid_posterior",
-    "deltoid_lateral",
-    "latissimus",
-    "pectoralis",
-    "infraspinatus",
-    "biceps",
-    "triceps",
-    "pronator",
-    "supinator",
-)
-
-#: Joint limits of the design [deg], (5, 2) lower/upper, in JOINT_NAMES order. The MJCF holds the
-#: same values; `olfc.sim.SimulatedArm.joint_limits` reports them in rad.
-JOINT_LIMITS_DEG: np.ndarray = np.array([[-20.0, 90.0], [-110.0, 40.0], [-70.0, 70.0], [-135.0, 5.0], [-80.0, 80.0]])
+__all__ = ["BodyState", "MusculoskeletalBody"]
 
 
 @dataclass(frozen=True)
@@ -47,12 +24,12 @@ class BodyState:
     """A snapshot of the body's sensors.
 
     Attributes:
-        theta: joint angles [rad], shape (5,), or None for a body without joint sensors.
-        length: motor-side muscle lengths (encoders) [m], shape (10,).
-        tension: muscle tensions (load cells) [N], shape (10,), never negative.
-        length_ref: the last commanded target lengths [m], shape (10,).
+        theta: joint angles [rad], shape (J,), or None for a body without joint sensors.
+        length: motor-side muscle lengths (encoders) [m], shape (M,).
+        tension: muscle tensions (load cells) [N], shape (M,), never negative.
+        length_ref: the last commanded target lengths [m], shape (M,).
         time: body clock [s].
-        slack: True where a muscle carries (almost) no tension, shape (10,).
+        slack: True where a muscle carries (almost) no tension, shape (M,).
     """
 
     theta: np.ndarray | None
@@ -74,22 +51,22 @@ class BodyState:
 class MusculoskeletalBody(Protocol):
     """What every body (simulated or real) offers to controllers and experiments."""
 
-    joint_names: tuple[str, ...]
-    muscle_names: tuple[str, ...]
+    joint_names: tuple[str, ...]  # (J,), the order of every θ
+    muscle_names: tuple[str, ...]  # (M,), the order of every l, f
 
     @property
     def joint_limits(self) -> np.ndarray:
-        """Joint limits [rad], shape (5, 2): lower, upper."""
+        """Joint limits [rad], shape (J, 2): lower, upper."""
         ...
 
     @property
     def length_range(self) -> np.ndarray:
-        """Reachable motor-side lengths [m], shape (10, 2): a command outside is rejected."""
+        """Reachable motor-side lengths [m], shape (M, 2): a command outside is rejected."""
         ...
 
     @property
     def tension_limit(self) -> np.ndarray:
-        """Hard tension limit per muscle [N], shape (10,)."""
+        """Hard tension limit per muscle [N], shape (M,)."""
         ...
 
     def state(self) -> BodyState:

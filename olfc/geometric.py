@@ -9,27 +9,25 @@ Units: θ in rad, lengths in m; frames are the torso (= Pinocchio world) frame.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
 
-from olfc.body import JOINT_NAMES, MUSCLE_NAMES
-from olfc.design import DESIGN_MJCF, load_design, muscle_routes
+from olfc.design import Design, get_design, load_design, muscle_routes
 from olfc.errors import InvalidInputError, OlfcError
 
 __all__ = ["GeometricModel", "muscle_routes"]
 
 
-def _postures(theta, name: str = "theta") -> np.ndarray:
-    """θ [rad] as a float (5,) or (N, 5) array; `InvalidInputError` for another shape or NaN/inf."""
+def _postures(theta, n_joints: int, name: str = "theta") -> np.ndarray:
+    """θ [rad] as a float (n_joints,) or (N, n_joints) array; `InvalidInputError` for another shape or NaN/inf."""
     try:
         theta = np.asarray(theta, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be joint angles in rad, got {theta!r}") from exc
-    if theta.ndim not in (1, 2) or theta.shape[-1] != len(JOINT_NAMES) or theta.size == 0:
-        raise InvalidInputError(f"{name} must have shape (5,) or (N, 5) [rad], got {theta.shape}")
+    if theta.ndim not in (1, 2) or theta.shape[-1] != n_joints or theta.size == 0:
+        raise InvalidInputError(f"{name} must have shape ({n_joints},) or (N, {n_joints}) [rad], got {theta.shape}")
     if not np.all(np.isfinite(theta)):
         raise InvalidInputError(f"{name} holds NaN/inf: {theta}")
     return theta
@@ -39,21 +37,24 @@ class GeometricModel:
     """h_geo(θ) and its muscle Jacobian ∂h_geo/∂θ from the design MJCF.
 
     Args:
-        design: path of the design MJCF.
-        offset: motor-length offset [m], (10,), added by `motor_lengths`; set it from the zero-
+        design: the design (`olfc.design.Design`, its name, or None for the default design).
+        offset: motor-length offset [m], (n_muscles,), added by `motor_lengths`; set it from the zero-
             posture calibration with `with_zero_offset`.
     """
 
-    def __init__(self, design: Path = DESIGN_MJCF, offset: np.ndarray | None = None) -> None:
-        self.design = Path(design)
+    def __init__(self, design: Design | str | None = None, offset: np.ndarray | None = None) -> None:
+        self.design = get_design(design)
+        self.joint_names, self.muscle_names = self.design.joint_names, self.design.muscle_names
+        self.n_joints, self.n_muscles = self.design.n_joints, self.design.n_muscles
+        mjcf = self.design.mjcf
         load_design(self.design)
         try:
-            self.model = pin.buildModelFromMJCF(str(self.design))
+            self.model = pin.buildModelFromMJCF(str(mjcf))
         except (ValueError, RuntimeError, OSError) as exc:
-            raise OlfcError(f"design MJCF {self.design} cannot be read by Pinocchio: {exc}") from exc
+            raise OlfcError(f"design MJCF {mjcf} cannot be read by Pinocchio: {exc}") from exc
         names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
-        if names != JOINT_NAMES:
-            raise OlfcError(f"design joints {names} do not match {JOINT_NAMES} (one hinge per body?)")
+        if names != self.joint_names:
+            raise OlfcError(f"design joints {names} do not match {self.joint_names} (one hinge per body?)")
         self.data = self.model.createData()
         routes = muscle_routes(self.design)
         sites = sorted({s for r in routes.values() for s in r})
@@ -63,13 +64,13 @@ class GeometricModel:
         self._segments = np.array(
             [
                 (m, self._site_index[a], self._site_index[b])
-                for m, name in enumerate(MUSCLE_NAMES)
+                for m, name in enumerate(self.muscle_names)
                 for a, b in zip(routes[name][:-1], routes[name][1:], strict=True)
             ]
         )
-        self.offset = np.zeros(len(MUSCLE_NAMES)) if offset is None else np.asarray(offset, float)
-        if self.offset.shape != (len(MUSCLE_NAMES),) or not np.all(np.isfinite(self.offset)):
-            raise InvalidInputError(f"offset must be 10 finite lengths [m], got {offset!r}")
+        self.offset = np.zeros(self.n_muscles) if offset is None else np.asarray(offset, float)
+        if self.offset.shape != (self.n_muscles,) or not np.all(np.isfinite(self.offset)):
+            raise InvalidInputError(f"offset must be {self.n_muscles} finite lengths [m], got {offset!r}")
         self._chain = _SerialChain.from_pinocchio(self.model, self._frame_ids)
 
     def __repr__(self) -> str:
@@ -78,24 +79,24 @@ class GeometricModel:
     def with_zero_offset(self, zero_posture_lengths: np.ndarray) -> GeometricModel:
         """Copy whose offset maps h_geo(0) onto the body's zero-posture motor lengths [m]."""
         try:
-            offset = np.asarray(zero_posture_lengths, float) - self.lengths(np.zeros(5))
+            offset = np.asarray(zero_posture_lengths, float) - self.lengths(np.zeros(self.n_joints))
         except (TypeError, ValueError) as exc:
             raise InvalidInputError(
-                f"zero_posture_lengths must be 10 lengths [m], got {zero_posture_lengths!r}"
+                f"zero_posture_lengths must be {self.n_muscles} lengths [m], got {zero_posture_lengths!r}"
             ) from exc
         return GeometricModel(self.design, offset)
 
     def site_positions(self, theta: np.ndarray) -> np.ndarray:
-        """Muscle site positions in the torso frame [m], (n_sites, 3), at one posture (5,)."""
-        theta = _postures(theta)
+        """Muscle site positions in the torso frame [m], (n_sites, 3), at one posture (n_joints,)."""
+        theta = _postures(theta, self.n_joints)
         if theta.ndim != 1:
-            raise InvalidInputError(f"theta must have shape (5,) [rad] here, got {theta.shape}")
+            raise InvalidInputError(f"theta must have shape ({self.n_joints},) [rad] here, got {theta.shape}")
         pin.framesForwardKinematics(self.model, self.data, theta)
         return np.array([self.data.oMf[f].translation for f in self._frame_ids])
 
     def lengths(self, theta: np.ndarray) -> np.ndarray:
-        """h_geo(θ) [m]: (5,) → (10,) or batched (N, 5) → (N, 10) (vectorised forward kinematics)."""
-        theta = _postures(theta)
+        """h_geo(θ) [m]: (J,) → (M,) or batched (N, J) → (N, M) (vectorised forward kinematics)."""
+        theta = _postures(theta, self.n_joints)
         batch = np.atleast_2d(theta)
         if batch.shape[0] < 4:  # NumPy overhead dominates tiny batches: Pinocchio is faster there
             out = np.array([self.lengths_pinocchio(q) for q in batch])
@@ -103,13 +104,13 @@ class GeometricModel:
         p = self._chain.site_positions(batch)  # (N, n_sites, 3)
         m, a, b = self._segments.T
         seg = np.linalg.norm(p[:, b] - p[:, a], axis=2)  # (N, n_segments)
-        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES)))
+        out = np.zeros((batch.shape[0], self.n_muscles))
         np.add.at(out.T, m, seg.T)
         return out[0] if theta.ndim == 1 else out
 
     def lengths_pinocchio(self, theta: np.ndarray) -> np.ndarray:
-        """h_geo(θ) for one posture (5,) through Pinocchio's own kinematics (reference for tests)."""
-        out = np.zeros(len(MUSCLE_NAMES))
+        """h_geo(θ) for one posture (n_joints,) through Pinocchio's own kinematics (reference for tests)."""
+        out = np.zeros(self.n_muscles)
         m, a, b = self._segments.T
         p = self.site_positions(theta)
         np.add.at(out, m, np.linalg.norm(p[b] - p[a], axis=1))
@@ -120,35 +121,35 @@ class GeometricModel:
         return self.lengths(theta) + self.offset
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """Muscle Jacobian ∂h_geo/∂θ [m/rad]: (5,) → (10, 5) or batched (N, 5) → (N, 10, 5).
+        """Muscle Jacobian ∂h_geo/∂θ [m/rad]: (J,) → (M, J) or batched (N, J) → (N, M, J) (J joints, M muscles).
 
         Vectorised: ∂p_site/∂θ_j = a_j × (p_site − p_j) for every hinge j on the site's chain.
         """
-        theta = _postures(theta)
+        theta = _postures(theta, self.n_joints)
         batch = np.atleast_2d(theta)
         if batch.shape[0] < 16:  # NumPy overhead dominates small batches: Pinocchio is faster there
             return self.jacobian_pinocchio(theta)
-        pos, dpos = self._chain.site_positions_and_jacobians(batch)  # (N, S, 3), (N, S, 3, 5)
+        pos, dpos = self._chain.site_positions_and_jacobians(batch)  # (N, S, 3), (N, S, 3, J)
         m, a, b = self._segments.T
         d = pos[:, b] - pos[:, a]
         u = d / np.linalg.norm(d, axis=2, keepdims=True)  # (N, G, 3)
-        seg = np.einsum("ngk,ngkj->ngj", u, dpos[:, b] - dpos[:, a])  # (N, G, 5)
-        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES), len(JOINT_NAMES)))
+        seg = np.einsum("ngk,ngkj->ngj", u, dpos[:, b] - dpos[:, a])  # (N, G, J)
+        out = np.zeros((batch.shape[0], self.n_muscles, self.n_joints))
         np.add.at(out.transpose(1, 0, 2), m, seg.transpose(1, 0, 2))
         return out[0] if theta.ndim == 1 else out
 
     def jacobian_pinocchio(self, theta: np.ndarray) -> np.ndarray:
-        """∂h_geo/∂θ through Pinocchio's frame Jacobians, (5,) or (N, 5) (reference for tests)."""
-        theta = _postures(theta)
+        """∂h_geo/∂θ through Pinocchio's frame Jacobians, (J,) or (N, J) (reference for tests)."""
+        theta = _postures(theta, self.n_joints)
         batch = np.atleast_2d(theta)
-        out = np.zeros((batch.shape[0], len(MUSCLE_NAMES), len(JOINT_NAMES)))
+        out = np.zeros((batch.shape[0], self.n_muscles, self.n_joints))
         for i, q in enumerate(batch):
             pin.computeJointJacobians(self.model, self.data, q)
             pin.updateFramePlacements(self.model, self.data)
             pos = np.array([self.data.oMf[f].translation for f in self._frame_ids])
             jac = np.array(
                 [pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)[:3] for f in self._frame_ids]
-            )  # (n_sites, 3, 5)
+            )  # (n_sites, 3, J)
             for m, a, b in self._segments:
                 d = pos[b] - pos[a]
                 u = d / np.linalg.norm(d)
@@ -203,7 +204,7 @@ class _SerialChain:
         return frames
 
     def site_positions_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Site positions (N, S, 3) [m] and ∂p/∂q (N, S, 3, 5) [m/rad] at postures q (N, 5)."""
+        """Site positions (N, S, 3) [m] and ∂p/∂q (N, S, 3, J) [m/rad] at postures q (N, J)."""
         frames = self.joint_frames(q)
         n, n_sites = q.shape[0], len(self.site_local)
         pos = np.empty((n, n_sites, 3))
@@ -219,7 +220,7 @@ class _SerialChain:
         return pos, jac
 
     def site_positions(self, q: np.ndarray) -> np.ndarray:
-        """Site positions (N, n_sites, 3) [m] at postures q (N, 5)."""
+        """Site positions (N, n_sites, 3) [m] at postures q (N, J)."""
         frames = self.joint_frames(q)
         out = np.empty((q.shape[0], len(self.site_local), 3))
         for k, (joint, (_, p_local)) in enumerate(zip(self.site_joint, self.site_local, strict=True)):

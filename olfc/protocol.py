@@ -3,11 +3,12 @@
 An episode: the start posture is reached by a feed-forward command (never teleported; hysteresis
 depends on the path), then N_trial = 0 is the feed-forward move l_ref = h(θ_ref, f_const), then
 N_trial^max feedback steps l_ref ← l_ref + guard(Δl), each one `feedback_step` (controller → guard → body
-→ learner). The error is ‖θ_ref − θ_cur‖₂ over the five joints. An optional learner observes each
+→ learner). The error is ‖θ_ref − θ_cur‖₂ over the body's joints. An optional learner observes each
 executed feedback command as (θ, θ', Δl, f).
 
-Random start postures are drawn uniformly from `START_RANGE_DEG`, a box around the paper's θ_0 well
-inside the joint limits (30° from θ_0 per joint; E-p −100…−20°).
+Random start postures are drawn uniformly from a design's start box (`Design.start_range_deg`); for the
+default design, `START_RANGE_DEG`, a box around the paper's θ_0 well inside the joint limits (30° from
+θ_0 per joint; E-p −100…−20°). Every size comes from the body (its joint and muscle names) or the design.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from olfc.body import BodyState, MusculoskeletalBody
 from olfc.control.base import FeedbackController, check_theta_ref
 from olfc.control.health import BodyHealthMonitor, HealthConfig
 from olfc.control.safety import SafetyGuard
+from olfc.design import Design, get_design
 from olfc.errors import ConfigError, OlfcError, TensionLimitError
 from olfc.validation import check_int, check_number
 
@@ -43,11 +45,11 @@ __all__ = [
     "validate_target",
 ]
 
-#: The paper's target posture θ_0 [deg].
-THETA_0_DEG: tuple[float, ...] = (30.0, -30.0, 30.0, -60.0, 30.0)
+#: The paper's target posture θ_0 [deg]: the default design's reference posture.
+THETA_0_DEG: tuple[float, ...] = get_design().reference_posture_deg
 
-#: Box of random start postures [deg], (5, 2) lower/upper per joint.
-START_RANGE_DEG: np.ndarray = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
+#: Box of random start postures of the default design [deg], (n_joints, 2) lower/upper per joint.
+START_RANGE_DEG: np.ndarray = get_design().start_range_deg.copy()
 
 
 class TransitionObserver(Protocol):
@@ -69,7 +71,7 @@ class ProtocolConfig:
         command_duration_s: duration of each command [s] (quasi-static, paper: 3 s).
         c_length_m: clip of ‖Δl‖₂ [m] (paper C_length = 100 mm).
         soft_tension_N: no further winding of a muscle above this tension [N] (None: off, the paper).
-        start_range_deg: box of random starts [deg], (5, 2).
+        start_range_deg: box of random starts [deg], (n_joints, 2) (default: the default design's).
         health: body-health check that stops an episode when a muscle does not respond or a joint does
             not follow (`olfc.control.health`); None: off.
     """
@@ -106,7 +108,7 @@ class EpisodeResult:
     tension_norm_N: np.ndarray
     peak_tension_N: float
     slack_count: np.ndarray
-    theta: np.ndarray  # (n_trial_max + 1, 5) θ_cur after each trial
+    theta: np.ndarray  # (n_trial_max + 1, n_joints) θ_cur after each trial
     stopped_at_trial: int | None = None
     stop_reason: str = ""
     stopped_muscle: str | None = None
@@ -158,27 +160,36 @@ class GraphResult:
         }
 
 
-def parse_target_deg(text: str) -> np.ndarray:
-    """'a,b,c,d,e' [deg] → θ_ref [rad], (5,); a clear error for anything else."""
+def parse_target_deg(text: str, design: Design | str | None = None) -> np.ndarray:
+    """'a,b,...' [deg], one angle per joint of `design` (None: the default) → θ_ref [rad], (n_joints,); a clear
+    error for anything else."""
+    d = get_design(design)
     parts = [p for p in str(text).replace(" ", "").split(",") if p]
     try:
         values = np.array([float(p) for p in parts])
     except ValueError as exc:
-        raise ConfigError(f"--target-deg must be 5 comma-separated numbers in deg, got {text!r}") from exc
-    if values.shape != (5,) or not np.all(np.isfinite(values)):
-        raise ConfigError(f"--target-deg must be 5 finite numbers (S-r,S-p,S-y,E-p,E-y) in deg, got {text!r}")
+        raise ConfigError(f"--target-deg must be {d.n_joints} comma-separated numbers in deg, got {text!r}") from exc
+    if values.shape != (d.n_joints,) or not np.all(np.isfinite(values)):
+        raise ConfigError(
+            f"--target-deg must be {d.n_joints} finite numbers ({','.join(d.joint_names)}) in deg "
+            f"for design {d.name!r}, got {text!r}"
+        )
     return np.deg2rad(values)
 
 
-def validate_target(theta_ref: np.ndarray, joint_limits: np.ndarray) -> np.ndarray:
-    """Check θ_ref [rad], a finite (5,) vector, against the joint limits [rad], (5, 2); the error names the joint."""
-    return check_theta_ref(theta_ref, joint_limits, name="target")
+def validate_target(
+    theta_ref: np.ndarray, joint_limits: np.ndarray, joint_names: tuple[str, ...] | None = None
+) -> np.ndarray:
+    """Check θ_ref [rad], a finite (n_joints,) vector, against the joint limits [rad], (n_joints, 2); the error
+    names the joint."""
+    return check_theta_ref(theta_ref, joint_limits, name="target", joint_names=joint_names)
 
 
-def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray = START_RANGE_DEG) -> np.ndarray:
-    """`n` random start postures [rad], (n, 5), uniform in the box [deg]."""
-    box = np.deg2rad(np.asarray(start_range_deg, dtype=float))
-    return rng.uniform(box[:, 0], box[:, 1], size=(n, 5))
+def draw_starts(rng: np.random.Generator, n: int, start_range_deg: np.ndarray | None = None) -> np.ndarray:
+    """`n` random start postures [rad], (n, n_joints), uniform in the box [deg], (n_joints, 2) (None: the default
+    design's `START_RANGE_DEG`; pass `design.start_range_deg` for another design)."""
+    box = np.deg2rad(np.asarray(START_RANGE_DEG if start_range_deg is None else start_range_deg, dtype=float))
+    return rng.uniform(box[:, 0], box[:, 1], size=(n, len(box)))
 
 
 def command_posture(body: MusculoskeletalBody, geo, theta: np.ndarray, slack_m: float = 0.008) -> BodyState:
@@ -196,7 +207,7 @@ class FeedbackStep:
 
     Attributes:
         state: the body state at rest after the command (after relaxing if the guard stopped it).
-        executed_delta: the Δl the body executed [m], (10,) (zero if the guard stopped the command).
+        executed_delta: the Δl the body executed [m], (n_muscles,) (zero if the guard stopped the command).
         stopped: True if the episode must stop here: the guard's tension stop or the body-health check.
         stop_reason: why it stopped ("" if it goes on).
         stopped_muscle: the muscle named by the stop (None if none).
@@ -260,10 +271,13 @@ def run_episode(
     `feedforward(θ) -> l_ref` gives the N_trial = 0 move (None: trial 0 is the start itself);
     `start_feedforward` reaches the start posture (default: `feedforward`).
     """
-    theta_ref = check_theta_ref(theta_ref, body.joint_limits)
-    start = check_theta_ref(start, body.joint_limits, "start")
+    names = tuple(body.joint_names)
+    theta_ref = check_theta_ref(theta_ref, body.joint_limits, joint_names=names)
+    start = check_theta_ref(start, body.joint_limits, "start", joint_names=names)
     guard = SafetyGuard(config.c_length_m, config.soft_tension_N)
-    health = None if config.health is None else BodyHealthMonitor(config.health, body.length_range)
+    health = None
+    if config.health is not None:
+        health = BodyHealthMonitor(config.health, body.length_range, names, tuple(body.muscle_names))
     controller.reset()
     reach = start_feedforward or feedforward
     if reach is None:
@@ -320,7 +334,7 @@ def run_graph(
     desc: str = "episodes",
 ) -> GraphResult:
     """Graph_raw / Graph_ave data: one episode per start posture, in order."""
-    validate_target(theta_ref, body.joint_limits)
+    validate_target(theta_ref, body.joint_limits, tuple(body.joint_names))
     episodes = [
         run_episode(body, controller, theta_ref, s, feedforward, config, learner, start_feedforward)
         for s in tqdm(starts, desc=desc, disable=not progress, leave=False)

@@ -2,7 +2,7 @@
 
 At rest every joint is held by Coulomb friction: the driving torque of muscles and gravity,
 
-    d(θ, f) = −G(θ)ᵀ f − g(θ)          [N·m], (5,)
+    d(θ, f) = −G(θ)ᵀ f − g(θ)          [N·m], (n_joints,)
 
 (G = ∂l/∂θ the muscle Jacobian [m/rad], f the tensions [N], g the generalised gravity torque
 [N·m]) lies inside each joint's friction band. A joint that moved in direction s = ±1 stops where
@@ -73,15 +73,15 @@ class BodyStatics:
         self._pin_data = geo.model.createData()
 
     def gravity_Nm(self, theta: np.ndarray) -> np.ndarray:
-        """Generalised gravity torque g(θ) [N·m], (5,), of the design's link masses."""
+        """Generalised gravity torque g(θ) [N·m], (n_joints,), of the design's link masses."""
         return pin.computeGeneralizedGravity(self.geo.model, self._pin_data, np.asarray(theta, float)).copy()
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """Design muscle Jacobian ∂h_geo/∂θ [m/rad], (10, 5)."""
+        """Design muscle Jacobian ∂h_geo/∂θ [m/rad], (n_muscles, n_joints)."""
         return self.geo.jacobian(np.asarray(theta, float))
 
     def driving_torque_Nm(self, theta: np.ndarray, tension: np.ndarray, jacobian: np.ndarray | None = None):
-        """d = −Gᵀf − g [N·m], (5,): what friction must hold at rest."""
+        """d = −Gᵀf − g [N·m], (n_joints,): what friction must hold at rest."""
         G = self.jacobian(theta) if jacobian is None else jacobian
         return -G.T @ np.asarray(tension, float) - self.gravity_Nm(theta)
 
@@ -92,7 +92,7 @@ class LearnedStatics(BodyStatics):
     Args:
         geo, wire: the design (see `BodyStatics`).
         config: what counts as data (`StaticsConfig`).
-        edge_prior_Nm: band-edge magnitude assumed before any data [N·m], (5,) or scalar.
+        edge_prior_Nm: band-edge magnitude assumed before any data [N·m], (n_joints,) or scalar.
     """
 
     def __init__(
@@ -104,11 +104,12 @@ class LearnedStatics(BodyStatics):
     ) -> None:
         super().__init__(geo, wire)
         self.config = config
-        prior = np.broadcast_to(np.asarray(edge_prior_Nm, float), (5,)).copy()
+        nj = geo.n_joints
+        prior = np.broadcast_to(np.asarray(edge_prior_Nm, float), (nj,)).copy()
         if not np.all(np.isfinite(prior)) or np.any(prior < 0):
             raise ConfigError(f"edge_prior_Nm must be finite and >= 0, got {edge_prior_Nm}")
-        self._edge_prior = np.stack([-prior, prior], axis=1)  # (5, 2): side −, side +
-        self._edge_samples: list[list[list[float]]] = [[[], []] for _ in range(5)]
+        self._edge_prior = np.stack([-prior, prior], axis=1)  # (n_joints, 2): side −, side +
+        self._edge_samples: list[list[list[float]]] = [[[], []] for _ in range(nj)]
         self._theta: list[np.ndarray] = []  # rest postures [rad]
         self._corr: list[np.ndarray] = []  # length correction per muscle [m], NaN where slack
         self._samples_added = 0  # with len(self._theta), identifies the data a cached fit was made from
@@ -151,14 +152,14 @@ class LearnedStatics(BodyStatics):
         self.observe_move(before, after)
 
     def edge_torque_Nm(self) -> np.ndarray:
-        """Band edges [N·m], (5, 2): column 0 the edge after moving −, column 1 after moving +.
+        """Band edges [N·m], (n_joints, 2): column 0 the edge after moving −, column 1 after moving +.
 
         The median of the last 25 samples of a side; a side never seen mirrors the other (a band
         centred on the model's zero), and a joint never seen moving keeps the prior.
         """
         out = self._edge_prior.copy()
-        seen = np.zeros((5, 2), bool)
-        for j in range(5):
+        seen = np.zeros(out.shape, bool)
+        for j in range(len(out)):
             for side in (0, 1):
                 s = self._edge_samples[j][side]
                 if s:
@@ -171,20 +172,20 @@ class LearnedStatics(BodyStatics):
 
     # ------------------------------------------------------------------ path lengths
     def measured_path(self, state: BodyState) -> np.ndarray:
-        """Path lengths [m], (10,), measured as l_motor + x(f) for taut muscles; NaN where slack."""
+        """Path lengths [m], (n_muscles,), measured as l_motor + x(f) for taut muscles; NaN where slack."""
         taut = np.asarray(state.tension) > self.config.taut_N
         path = np.asarray(state.length, float) + self.wire.elongation(state.tension)
         return np.where(taut, path, np.nan)
 
     def path_now(self, state: BodyState) -> np.ndarray:
-        """Path lengths [m], (10,) at the rest `state`: measured where taut, else the model's (never longer
+        """Path lengths [m], (n_muscles,) at the rest `state`: measured where taut, else the model's (never longer
         than the motor length, since a slack wire's path is shorter than its motor side)."""
         measured = self.measured_path(state)
         modelled = self.predicted_path(np.asarray(state.theta, float))
         return np.where(np.isfinite(measured), measured, np.minimum(modelled, state.length))
 
     def correction(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Length correction e(θ) [m], (10,), and its slope ∂e/∂θ [m/rad], (10, 5), near θ.
+        """Length correction e(θ) [m], (M,), and its slope ∂e/∂θ [m/rad], (M, J), near θ.
 
         Locally weighted ridge fit e ≈ a + B(θ' − θ) over the stored rest samples (slack entries
         skipped); zero without data.
@@ -201,15 +202,16 @@ class LearnedStatics(BodyStatics):
         return a.copy(), B.copy()
 
     def _fit(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, B = np.zeros(10), np.zeros((10, 5))
+        nm, nj = self.geo.n_muscles, self.geo.n_joints
+        a, B = np.zeros(nm), np.zeros((nm, nj))
         if not self._theta:
             return a, B
-        X = np.asarray(self._theta) - theta  # (N, 5)
-        E = np.asarray(self._corr)  # (N, 10)
+        X = np.asarray(self._theta) - theta  # (N, J)
+        E = np.asarray(self._corr)  # (N, M)
         w = np.exp(-0.5 * np.sum(X * X, axis=1) / self.config.kernel_rad**2)
-        A = np.hstack([np.ones((len(X), 1)), X])  # (N, 6)
-        reg = np.diag([1e-6] + [self.config.slope_ridge * 1e-3] * 5)
-        for i in range(10):
+        A = np.hstack([np.ones((len(X), 1)), X])  # (N, 1 + J)
+        reg = np.diag([1e-6] + [self.config.slope_ridge * 1e-3] * nj)
+        for i in range(nm):
             ok = np.isfinite(E[:, i]) & (w > 1e-4)
             if ok.sum() < 1:
                 continue
@@ -219,11 +221,11 @@ class LearnedStatics(BodyStatics):
         return a, B
 
     def corrected_jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """Design Jacobian plus the learned slope of the length correction [m/rad], (10, 5)."""
+        """Design Jacobian plus the learned slope of the length correction [m/rad], (n_muscles, n_joints)."""
         return self.jacobian(theta) + self.correction(theta)[1]
 
     def predicted_path(self, theta: np.ndarray) -> np.ndarray:
-        """Path lengths [m], (10,), the model predicts at θ (design + learned correction)."""
+        """Path lengths [m], (n_muscles,), the model predicts at θ (design + learned correction)."""
         return self.geo.motor_lengths(theta) + self.correction(theta)[0]
 
 
@@ -234,22 +236,23 @@ def predict_rest(
     edges_Nm: np.ndarray,
     iterations: int = 30,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Where the model says a command lands: θ' [rad] (5,) and f' [N] (10,) at rest after `length_new` [m].
+    """Where the model says a command lands: θ' [rad] (J,) and f' [N] (M,) at rest after `length_new` [m].
 
     Quasi-static and linearised at the present rest: paths p(θ) = p_now + G (θ − θ_now), tensions from
     the wire law, gravity torque linearised; a joint moves only while its driving torque is outside its
-    band `edges_Nm` (5, 2) and stops where it meets the edge on the side it moves (an active-set Newton
+    band `edges_Nm` (n_joints, 2) and stops where it meets the edge on the side it moves (an active-set Newton
     iteration on the moving joints). Inside the band the model predicts no motion at all.
     """
     theta0 = np.asarray(state.theta, float)
-    G = statics.corrected_jacobian(theta0)  # (10, 5)
+    G = statics.corrected_jacobian(theta0)  # (n_muscles, n_joints)
+    nj = G.shape[1]
     p0 = statics.path_now(state)
     g0 = statics.gravity_Nm(theta0)
     h = 1e-4
-    Kg = np.stack([(statics.gravity_Nm(theta0 + h * e) - g0) / h for e in np.eye(5)], axis=1)  # ∂g/∂θ (5, 5)
+    Kg = np.stack([(statics.gravity_Nm(theta0 + h * e) - g0) / h for e in np.eye(nj)], axis=1)  # ∂g/∂θ (J, J)
     length_new = np.asarray(length_new, float)
-    delta = np.zeros(5)
-    side = np.zeros(5)  # direction each joint moves in (0: stuck)
+    delta = np.zeros(nj)
+    side = np.zeros(nj)  # direction each joint moves in (0: stuck)
     wire = statics.wire
     for _ in range(iterations):
         e = p0 + G @ delta - length_new
@@ -265,7 +268,7 @@ def predict_rest(
         if np.max(np.abs(residual)) < 1e-4 and not start.any():
             break
         k = np.where(e > 0, wire.k1 + 2.0 * wire.k2 * np.maximum(e, 0.0), 0.0)
-        J = -(G.T * k) @ G - Kg  # ∂d/∂θ (5, 5)
+        J = -(G.T * k) @ G - Kg  # ∂d/∂θ (J, J)
         Jm = J[np.ix_(moving, moving)] - 1e-3 * np.eye(int(moving.sum()))
         step = np.linalg.solve(Jm, residual)
         delta[moving] += np.clip(step, -0.2, 0.2)

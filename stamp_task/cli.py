@@ -16,12 +16,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES
+from olfc.design import get_design
 from olfc.errors import OlfcError
 from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 from olfc.variants import DEFAULT_LEARNED
+from stamp_task.design_option import add_design_option, check_stamp_design
 from stamp_task.outcome import check_common as _check_common
 from stamp_task.outcome import failed as _failed
 from stamp_task.outcome import goal_missed
@@ -167,10 +168,14 @@ def run_estimation(
         "valid_fraction": len(valid) / max(1, len(done)),
         "joint_error_deg_median": stat(errs, np.median),
         "joint_error_deg_p95": stat(errs, lambda a: np.percentile(a, 95)),
-        "joint_error_deg_median_per_joint": dict(zip(JOINT_NAMES, np.median(errs, axis=0).tolist(), strict=True))
+        "joint_error_deg_median_per_joint": dict(
+            zip(get_design().joint_names, np.median(errs, axis=0).tolist(), strict=True)
+        )
         if errs.size
         else None,
-        "joint_error_deg_p95_per_joint": dict(zip(JOINT_NAMES, np.percentile(errs, 95, axis=0).tolist(), strict=True))
+        "joint_error_deg_p95_per_joint": dict(
+            zip(get_design().joint_names, np.percentile(errs, 95, axis=0).tolist(), strict=True)
+        )
         if errs.size
         else None,
         "max_valid_error_deg": stat(errs, np.max),
@@ -188,7 +193,7 @@ def run_estimation(
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
         axes[1].boxplot([errs[:, j] for j in range(5)])
-        axes[1].set_xticks(range(1, 6), list(JOINT_NAMES))
+        axes[1].set_xticks(range(1, get_design().n_joints + 1), list(get_design().joint_names))
     axes[0].set(xlabel="joint error [deg]", ylabel="count", title=f"valid frames: {len(valid)}/{len(done)}")
     axes[1].set(ylabel="|θ_est − θ_true| [deg]", title="per-joint error (valid frames)")
     fig.tight_layout()
@@ -211,8 +216,10 @@ def estimate_main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    add_design_option(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        check_stamp_design(args.design)
         cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
         _preflight(cfg, args.out, args.calibration)
     except (OlfcError, ValueError, OSError) as exc:
@@ -699,8 +706,10 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     add_run_options(p, cache_default=TASK_CACHE_DIR)
+    add_design_option(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        check_stamp_design(args.design)
         cfg = TaskConfig(
             co_contraction_n=args.co_contraction_N,
             routine=routine_overrides(args),

@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from olfc.body import JOINT_NAMES
-from olfc.design import DESIGN_MJCF
+from olfc.design import DESIGN_MJCF, get_design
 from olfc.errors import OlfcError
 
 __all__ = ["ArmKinematics", "IKConfig", "IKResult", "KinematicsError"]
@@ -63,8 +62,9 @@ class ArmKinematics:
     def __init__(self, design: Path = DESIGN_MJCF, frame: str = "hand") -> None:
         self.model = pin.buildModelFromMJCF(str(design))
         names = tuple(self.model.names[i] for i in range(1, self.model.njoints))
-        if names != JOINT_NAMES:
-            raise KinematicsError(f"design joints {names} do not match {JOINT_NAMES}")
+        want = get_design().joint_names  # the stamp scene's arm: the default design
+        if names != want:
+            raise KinematicsError(f"design joints {names} do not match {want}")
         if not self.model.existFrame(frame):
             raise KinematicsError(f"the design model has no frame {frame!r}")
         self.data = self.model.createData()

@@ -34,6 +34,7 @@ from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
+from stamp_task.design_option import add_design_option, check_stamp_design
 
 __all__ = ["CalibrateConfig", "main", "run_calibration"]
 
@@ -233,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--views", type=int, default=15, help="ChArUco views for the intrinsics (default 15, >= 10)")
     p.add_argument("--postures", type=int, default=30, help="arm postures for the hand-board offset (default 30)")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    add_design_option(p)
     return p
 
 
@@ -241,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     2 bad input (one-line error before any work)."""
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        check_stamp_design(args.design)
         config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
         prepare_dir(args.out, "--out")
     except (OlfcError, ValueError, OSError) as exc:

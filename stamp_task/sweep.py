@@ -26,6 +26,7 @@ from tqdm import tqdm
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, prepare_dir
+from stamp_task.design_option import add_design_option, check_stamp_design
 from stamp_task.routine_options import add_routine_options, routine_overrides
 
 __all__ = ["curve_summary", "summarise_run", "sweep_main"]
@@ -167,11 +168,13 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     add_run_options(p)
+    add_design_option(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
     record = Run("stamp-sweep", args, args.out)
     try:
+        check_stamp_design(args.design)
         bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
         seeds = _comma_list(args.seed, int)
         if not bodies or not offsets or not seeds:

@@ -111,6 +111,8 @@ class BandEdgeController(FeedbackController):
 
     def __init__(self, statics: LearnedStatics, config: BandEdgeConfig = BandEdgeConfig()) -> None:
         self.statics, self.config = statics, config
+        self.design = statics.geo.design
+        self._nj, self._nm = statics.geo.n_joints, statics.geo.n_muscles
         self.fallbacks = 0
         self.steps = 0
         self.reset()
@@ -122,9 +124,9 @@ class BandEdgeController(FeedbackController):
         """Forget the episode: the last posture, the edges seen and the escalation of stuck joints."""
         self._last_error = None
         self._prev_theta: np.ndarray | None = None
-        self._aimed = np.zeros(5)  # side each joint was last aimed at (−1, 0 = hold, +1)
-        self._edge_seen = np.full((5, 2), np.nan)  # band edges met in this episode [N·m]
-        self._boost = np.zeros((5, 2))  # extra edge torque after a stuck step [N·m]
+        self._aimed = np.zeros(self._nj)  # side each joint was last aimed at (−1, 0 = hold, +1)
+        self._edge_seen = np.full((self._nj, 2), np.nan)  # band edges met in this episode [N·m]
+        self._boost = np.zeros((self._nj, 2))  # extra edge torque after a stuck step [N·m]
         self._budget = self.config.budget_N  # tension budget of the plan [N], raised while stuck
         self._stalled = False  # the last step cut the error by less than 10 %
 
@@ -134,7 +136,7 @@ class BandEdgeController(FeedbackController):
             return
         moved = theta - self._prev_theta
         c = self.config
-        for j in range(5):
+        for j in range(self._nj):
             if abs(moved[j]) > self.statics.config.moved_rad:
                 side = int(moved[j] > 0)
                 if np.sign(d_now[j]) == (1 if side else -1):
@@ -153,14 +155,14 @@ class BandEdgeController(FeedbackController):
         return self.plan_step(state, theta_ref)
 
     def plan_step(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
-        """Δl [m], (10,): the candidate the model predicts lands closest to θ_ref (see `candidates`).
+        """Δl [m], (n_muscles,): the candidate the model predicts lands closest to θ_ref (see `candidates`).
 
         Score: predicted error [rad] plus `tension_price_rad_per_N` per N of predicted peak tension above the
         budget; a candidate predicted above `tension_max_N` is never chosen.
         """
         c, st = self.config, self.statics
         edges = self.current_edges()
-        best, best_score = np.zeros(10), np.inf
+        best, best_score = np.zeros(self._nm), np.inf
         for dl in self.candidates(state, theta_ref):
             theta_pred, f_pred = predict_rest(st, state, np.asarray(state.length, float) + dl, edges)
             peak = float(f_pred.max())
@@ -174,14 +176,14 @@ class BandEdgeController(FeedbackController):
         return best
 
     def candidates(self, state: BodyState, theta_ref: np.ndarray) -> list[np.ndarray]:
-        """Length changes [m], (10,) each, worth predicting: band-edge plans at the budget and above it, the
+        """Length changes [m], (n_muscles,) each, worth predicting: band-edge plans at the budget and above it, the
         basic-feedback step at a few gains, and no change at all."""
         theta = self.current_theta(state)
         length = np.asarray(state.length, float)
         bfc = self._bfc_step(theta, theta_ref)
         out = [gain * bfc for gain in self.config.bfc_gains]
         if not self._stalled:  # after a step that did not help, standing still is no option
-            out.insert(0, np.zeros(10))
+            out.insert(0, np.zeros(self._nm))
         for factor in self.config.budget_factors:
             dl = self.plan(state, theta_ref, min(self._budget * factor, self.config.tension_max_N)) - length
             if np.all(np.isfinite(dl)) and np.linalg.norm(dl) <= self.config.max_step_m:
@@ -191,7 +193,7 @@ class BandEdgeController(FeedbackController):
         return out
 
     def current_edges(self) -> np.ndarray:
-        """Band edges of this episode [N·m], (5, 2): learned, replaced by what this episode showed, boosted."""
+        """Band edges of this episode [N·m], (n_joints, 2): learned, replaced by what this episode showed, boosted."""
         seen = np.isfinite(self._edge_seen)
         edges = np.where(seen, self._edge_seen, self.statics.edge_torque_Nm())
         return edges + np.array([-1.0, 1.0]) * self._boost
@@ -221,7 +223,7 @@ class BandEdgeController(FeedbackController):
     def planned_tension(
         self, state: BodyState, theta_ref: np.ndarray, upper_N: np.ndarray | None = None, budget_N: float | None = None
     ) -> np.ndarray:
-        """f* [N], (10,): tensions at θ_ref whose driving torque sits on the wanted band edges.
+        """f* [N], (n_muscles,): tensions at θ_ref whose driving torque sits on the wanted band edges.
 
         A linear programme: minimise the largest tension (plus a small share of their sum) subject
         to d_j = edge of the side joint j must travel (moving joints) or d_j inside its band with a
@@ -233,20 +235,20 @@ class BandEdgeController(FeedbackController):
         theta = np.asarray(state.theta, float)
         error = theta_ref - theta
         d_now = st.driving_torque_Nm(theta, state.tension, st.corrected_jacobian(theta))
-        edges = self.current_edges()  # (5, 2)
+        edges = self.current_edges()  # (n_joints, 2)
         moving = np.abs(error) > c.hold_rad
         self._aimed = np.where(moving, np.sign(error), 0.0)
         goal = c.edge_fraction * np.where(error > 0, edges[:, 1], edges[:, 0])
         lo = np.minimum(edges[:, 0] * c.hold_margin, d_now)
         hi = np.maximum(edges[:, 1] * c.hold_margin, d_now)
-        G = st.corrected_jacobian(theta_ref)  # (10, 5)
+        G = st.corrected_jacobian(theta_ref)  # (n_muscles, n_joints)
         g = st.gravity_Nm(theta_ref)
         budget = self._budget if budget_N is None else budget_N
-        cap = np.full(10, budget) if upper_N is None else np.minimum(upper_N, budget)
+        cap = np.full(self._nm, budget) if upper_N is None else np.minimum(upper_N, budget)
         return _allocate(G, g, self._aimed, goal, lo, hi, np.abs(error), c, np.minimum(cap, c.tension_max_N))
 
     def plan(self, state: BodyState, theta_ref: np.ndarray, budget_N: float | None = None) -> np.ndarray:
-        """l* [m], (10,): the motor lengths that hold f* at θ_ref (tension budget: the episode's, or `budget_N`)."""
+        """l* [m], (M,): the motor lengths that hold f* at θ_ref (tension budget: the episode's, or `budget_N`)."""
         st = self.statics
         theta = np.asarray(state.theta, float)
         path_now = st.path_now(state)
@@ -262,21 +264,21 @@ class BandEdgeController(FeedbackController):
 
 
 def _allocate(G, g, direction, goal, lo, hi, weight_rad, c: BandEdgeConfig, cap_N: np.ndarray) -> np.ndarray:
-    """The tension LP of `BandEdgeController.planned_tension` (HiGHS). Variables: f (10), t, r⁺ (5), r⁻ (5)."""
-    n = G.shape[0]
+    """The tension LP of `BandEdgeController.planned_tension` (HiGHS). Variables: f (M), t, r⁺ (J), r⁻ (J)."""
+    n, nj = G.shape
     moving = direction != 0
     price = c.residual_price_N * (1.0 + np.rad2deg(weight_rad))
     cost = np.concatenate([np.full(n, 0.05), [1.0], price, price])
-    torque = np.hstack([-G.T, np.zeros((5, 1)), -np.eye(5), np.eye(5)])  # d − r⁺ + r⁻ (+ g on the right)
+    torque = np.hstack([-G.T, np.zeros((nj, 1)), -np.eye(nj), np.eye(nj)])  # d − r⁺ + r⁻ (+ g on the right)
     A_eq, b_eq = torque[moving], (g + goal)[moving]
     held = ~moving
-    A_ub = [np.hstack([np.eye(n), -np.ones((n, 1)), np.zeros((n, 10))])]
+    A_ub = [np.hstack([np.eye(n), -np.ones((n, 1)), np.zeros((n, 2 * nj))])]
     b_ub = [np.zeros(n)]
     if held.any():
         A_ub += [torque[held], -torque[held]]
         b_ub += [(g + hi)[held], -(g + lo)[held]]
     # a moving joint's driving torque never leaves its hold range on the far side (no push away from θ_ref)
-    pure = np.hstack([-G.T, np.zeros((5, 11))])
+    pure = np.hstack([-G.T, np.zeros((nj, 1 + 2 * nj))])
     down, up = moving & (direction < 0), moving & (direction > 0)
     if down.any():
         A_ub.append(pure[down])
@@ -285,7 +287,7 @@ def _allocate(G, g, direction, goal, lo, hi, weight_rad, c: BandEdgeConfig, cap_
         A_ub.append(-pure[up])
         b_ub.append(-(g + lo)[up])
     cap = np.broadcast_to(np.asarray(cap_N, float), (n,))
-    bounds = [(min(c.tension_min_N, hi), max(hi, 0.0)) for hi in cap] + [(0.0, None)] * 11
+    bounds = [(min(c.tension_min_N, hi), max(hi, 0.0)) for hi in cap] + [(0.0, None)] * (1 + 2 * nj)
     res = linprog(
         cost,
         A_ub=np.vstack(A_ub),

@@ -1,8 +1,8 @@
 """The feedback-controller base: one question, `delta_length(state, theta_ref)`.
 
-Every subclass's `delta_length` checks θ_ref before it runs (`check_theta_ref`): a (5,) finite
-vector [rad] inside the controller's `joint_limits` [rad], (5, 2); anything else raises
-`InvalidTargetError` naming the joint, the value and the limits.
+Every subclass's `delta_length` checks θ_ref before it runs (`check_theta_ref`): a finite vector
+[rad], one angle per joint of the controller's design, inside its `joint_limits` [rad], (n_joints, 2);
+anything else raises `InvalidTargetError` naming the joint, the value and the limits.
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, BodyState
+from olfc.body import BodyState
+from olfc.design import Design, get_design
 from olfc.errors import InvalidInputError, InvalidTargetError, OlfcError
 
 __all__ = ["FeedbackController", "check_theta_ref"]
@@ -20,20 +21,34 @@ __all__ = ["FeedbackController", "check_theta_ref"]
 _LIMIT_TOLERANCE_RAD = 1e-6  # rounding of limits converted between deg and rad
 
 
-def check_theta_ref(theta_ref, joint_limits: np.ndarray | None = None, name: str = "theta_ref") -> np.ndarray:
-    """θ_ref [rad] as a float (5,) array; `InvalidTargetError` for a wrong type or shape, NaN/inf or a
-    joint outside `joint_limits` [rad], (5, 2) (default: the design limits `JOINT_LIMITS_DEG`)."""
+def check_theta_ref(
+    theta_ref,
+    joint_limits: np.ndarray | None = None,
+    name: str = "theta_ref",
+    joint_names: tuple[str, ...] | None = None,
+) -> np.ndarray:
+    """θ_ref [rad] as a float (n_joints,) array; `InvalidTargetError` for a wrong type or shape, NaN/inf or a
+    joint outside `joint_limits` [rad], (n_joints, 2) (default: the default design's limits and names).
+    `joint_names` name the joints in messages (default: the default design's when the sizes agree)."""
+    if joint_limits is None:
+        default = get_design()
+        limits, joint_names = default.joint_limits, joint_names or default.joint_names
+    else:
+        limits = np.asarray(joint_limits, dtype=float)
+    n = len(limits)
+    if joint_names is None or len(joint_names) != n:
+        default = get_design()
+        joint_names = default.joint_names if default.n_joints == n else tuple(f"joint {j}" for j in range(n))
     try:
         theta = np.array(theta_ref, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise InvalidTargetError(f"{name} must be 5 joint angles in rad, got {theta_ref!r}") from exc
-    if theta.shape != (len(JOINT_NAMES),):
-        raise InvalidTargetError(f"{name} must have shape (5,) [rad] ({', '.join(JOINT_NAMES)}), got {theta.shape}")
+        raise InvalidTargetError(f"{name} must be {n} joint angles in rad, got {theta_ref!r}") from exc
+    if theta.shape != (n,):
+        raise InvalidTargetError(f"{name} must have shape ({n},) [rad] ({', '.join(joint_names)}), got {theta.shape}")
     bad = ~np.isfinite(theta)
     if bad.any():
-        raise InvalidTargetError(f"{name} is NaN/inf for joints {[JOINT_NAMES[i] for i in np.flatnonzero(bad)]}")
-    limits = np.deg2rad(JOINT_LIMITS_DEG) if joint_limits is None else np.asarray(joint_limits, dtype=float)
-    for j, joint in enumerate(JOINT_NAMES):
+        raise InvalidTargetError(f"{name} is NaN/inf for joints {[joint_names[i] for i in np.flatnonzero(bad)]}")
+    for j, joint in enumerate(joint_names):
         lo, hi = limits[j]
         if not lo - _LIMIT_TOLERANCE_RAD <= theta[j] <= hi + _LIMIT_TOLERANCE_RAD:
             raise InvalidTargetError(
@@ -44,17 +59,24 @@ def check_theta_ref(theta_ref, joint_limits: np.ndarray | None = None, name: str
 
 
 class FeedbackController(ABC):
-    """Maps the current state and a target posture θ_ref [rad], (5,), to a length change Δl [m], (10,).
+    """Maps the current state and a target posture θ_ref [rad], (n_joints,), to a length change Δl [m],
+    (n_muscles,).
 
     The protocol owns the loop l_ref ← l_ref + Δl and the safety guard; a controller never steps
     the body itself.
 
     Attributes:
-        joint_limits: limits θ_ref is checked against [rad], (5, 2) (default: the design's).
+        design: the design the controller's models belong to (None: the default design); subclasses set it
+            from their model.
+        joint_limits: limits θ_ref is checked against [rad], (n_joints, 2): the design's.
     """
 
     name: str = "controller"
-    joint_limits: np.ndarray = np.deg2rad(JOINT_LIMITS_DEG)
+    design: Design | None = None
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        return get_design(self.design).joint_limits
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -64,14 +86,15 @@ class FeedbackController(ABC):
 
         @functools.wraps(method)
         def checked(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
-            return method(self, state, check_theta_ref(theta_ref, self.joint_limits))
+            design = get_design(self.design)
+            return method(self, state, check_theta_ref(theta_ref, design.joint_limits, joint_names=design.joint_names))
 
         checked._checks_target = True
         cls.delta_length = checked
 
     @abstractmethod
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
-        """Δl [m], (10,)."""
+        """Δl [m], (n_muscles,)."""
 
     def reset(self) -> None:  # noqa: B027 - optional hook, most controllers are stateless
         """Called by the protocol at the start of every episode (stateful controllers clear memory)."""
@@ -85,8 +108,10 @@ class FeedbackController(ABC):
             theta = np.asarray(state.theta, dtype=float)
         except (TypeError, ValueError):
             theta = np.full(1, np.nan)
-        if theta.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(theta)):
-            raise InvalidInputError(f"θ_cur (state.theta) must be 5 finite angles [rad], got {state.theta!r}")
+        if theta.ndim != 1 or theta.size == 0 or not np.all(np.isfinite(theta)):
+            raise InvalidInputError(
+                f"θ_cur (state.theta) must be finite angles [rad], one per joint, got {state.theta!r}"
+            )
         return state.theta
 
     def __repr__(self) -> str:

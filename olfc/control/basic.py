@@ -24,6 +24,7 @@ class BasicFeedback(FeedbackController):
 
     def __init__(self, jmm: JointMuscleMap) -> None:
         self.jmm = jmm
+        self.design = jmm.design
 
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         theta = self.current_theta(state)
@@ -38,6 +39,7 @@ class GeometricFeedback(FeedbackController):
 
     def __init__(self, geo: GeometricModel) -> None:
         self.geo = geo
+        self.design = geo.design
 
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         theta = self.current_theta(state)

@@ -49,5 +49,5 @@ class NoisyCommandBody:
     def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
         """Execute `length_ref` + U[0, noise_m) per muscle [m] (clipped to the motor travel)."""
         lo, hi = self.body.length_range.T
-        noisy = np.clip(np.asarray(length_ref, float) + self.rng.uniform(0.0, self.noise_m, 10), lo, hi)
+        noisy = np.clip(np.asarray(length_ref, float) + self.rng.uniform(0.0, self.noise_m, len(lo)), lo, hi)
         return self.body.command(noisy, duration, settle)

@@ -50,12 +50,12 @@ class DitheredBody:
         body: the wrapped body (attributes it has and this class lacks are forwarded, e.g. `model`).
         geo: geometric model; its length Jacobian at `theta_hint` turns joint directions into length patterns.
         config: the dither pattern.
-        theta_hint: posture [rad] (5,) for the Jacobian (the moment arms change slowly; the task's working
+        theta_hint: posture [rad] (n_joints,) for the Jacobian (the moment arms change slowly; the task's working
             posture is close enough), default θ = 0.
 
     `enabled` switches the dither off (e.g. in contact, where it would slide the stamp); `scale` multiplies
-    the amplitude; `directions` (k, 5) are the joint directions cycled through (default: each joint).
-    `bias_direction` (5,) [rad per unit] with `bias` (k,) ≥ 0 shifts both half-cycles of direction k by
+    the amplitude; `directions` (k, n_joints) are the joint directions cycled through (default: each joint).
+    `bias_direction` (n_joints,) [rad per unit] with `bias` (k,) ≥ 0 shifts both half-cycles of direction k by
     a · bias[k] · bias_direction (a: that cycle's amplitude [rad]): a one-sided dither, e.g. one that moves the
     stamp only upward from its target near a surface (the shift decays with a, so it still ends at the target).
     A tension-limit stop during a dither half-cycle ends the dither; the target is then commanded plainly.
@@ -70,7 +70,7 @@ class DitheredBody:
     ) -> None:
         self.body, self.geo = body, geo
         self.config = config or DitherConfig()
-        self.theta_hint = np.zeros(5) if theta_hint is None else np.asarray(theta_hint, float)
+        self.theta_hint = np.zeros(len(body.joint_names)) if theta_hint is None else np.asarray(theta_hint, float)
         self.reset()
         self.dithers = 0  #: settled commands that were dithered
         self.dither_stops = 0  #: dithers ended early by the tension limit
@@ -84,7 +84,7 @@ class DitheredBody:
 
     def reset(self, theta_hint: np.ndarray | None = None) -> None:
         """Back to the full pattern: enabled, scale 1, every joint direction; optionally a new `theta_hint` [rad]."""
-        self.enabled, self.scale, self.directions = True, 1.0, np.eye(5)
+        self.enabled, self.scale, self.directions = True, 1.0, np.eye(len(self.body.joint_names))
         self.bias: np.ndarray | None = None
         self.bias_direction: np.ndarray | None = None
         if theta_hint is not None:
@@ -143,8 +143,8 @@ class DitheredBody:
         target = np.asarray(length_ref, float)
         self.body.command(target, duration, settle=False)
         G = self.geo.jacobian(self.theta_hint)
-        patterns = G @ self.directions.T  # (10, k): lengths per unit direction
-        shifts = np.zeros_like(patterns)  # (10, k): the one-sided shift per unit amplitude
+        patterns = G @ self.directions.T  # (n_muscles, k): lengths per unit direction
+        shifts = np.zeros_like(patterns)  # (n_muscles, k): the one-sided shift per unit amplitude
         if self.bias is not None and self.bias_direction is not None:
             shifts = np.outer(G @ self.bias_direction, np.asarray(self.bias, float))
         lo, hi = self.body.length_range.T

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from olfc.body import JOINT_NAMES, MUSCLE_NAMES, BodyState
+from olfc.body import BodyState
+from olfc.design import get_design
 from olfc.errors import ConfigError
 
 __all__ = ["BodyHealthMonitor", "HealthConfig"]
@@ -64,14 +65,24 @@ class BodyHealthMonitor:
 
     Args:
         config: thresholds; call `reset` (or make a new monitor) at the start of every episode.
-        length_range: the body's motor travel [m], (10, 2) (`MusculoskeletalBody.length_range`); None: the
+        length_range: the body's motor travel [m], (n_muscles, 2) (`MusculoskeletalBody.length_range`); None: the
             short-end rule is off.
+        joint_names, muscle_names: the body's names, for the stop reasons (None: the default design's).
     """
 
     _END_TOLERANCE_M = 0.001
 
-    def __init__(self, config: HealthConfig = HealthConfig(), length_range: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        config: HealthConfig = HealthConfig(),
+        length_range: np.ndarray | None = None,
+        joint_names: tuple[str, ...] | None = None,
+        muscle_names: tuple[str, ...] | None = None,
+    ) -> None:
         self.config = config
+        default = get_design()
+        self.joint_names = tuple(joint_names or default.joint_names)
+        self.muscle_names = tuple(muscle_names or default.muscle_names)
         self.length_lo = None if length_range is None else np.asarray(length_range, dtype=float)[:, 0]
         self.reset()
 
@@ -81,8 +92,8 @@ class BodyHealthMonitor:
     def reset(self) -> None:
         self._anchor_length: np.ndarray | None = None  # l_ref where each muscle last responded [m]
         self._anchor_tension: np.ndarray | None = None  # its tension then [N]
-        self._still = np.zeros(len(JOINT_NAMES), dtype=int)  # large commands in a row each joint stayed still
-        self._moved = np.zeros(len(JOINT_NAMES))  # motion over those commands [rad]
+        self._still = np.zeros(len(self.joint_names), dtype=int)  # large commands in a row each joint stayed still
+        self._moved = np.zeros(len(self.joint_names))  # motion over those commands [rad]
         self.muscle: str | None = None  #: the muscle that did not respond (after a stop)
         self.joint: str | None = None  #: the joint that did not follow (after a stop)
 
@@ -107,7 +118,7 @@ class BodyHealthMonitor:
         if dead.size == 0:
             return ""
         i = int(dead[np.argmax(wound[dead])])
-        self.muscle = MUSCLE_NAMES[i]
+        self.muscle = self.muscle_names[i]
         return (
             f"body health: muscle {self.muscle!r} does not respond: wound {wound[i] * 1e3:.0f} mm and its tension "
             f"stayed at {after.tension[i]:.1f} N (no rise of {c.rise_N:.0f} N)"
@@ -129,7 +140,7 @@ class BodyHealthMonitor:
         if stuck.size == 0:
             return ""
         j = int(stuck[0])
-        self.joint = JOINT_NAMES[j]
+        self.joint = self.joint_names[j]
         return (
             f"body health: joint {self.joint} does not follow: {self._still[j]} commands of >= "
             f"{c.command_m * 1e3:.0f} mm moved it {np.rad2deg(self._moved[j]):.2f} deg, still "

@@ -28,7 +28,7 @@ class GuardedOutcome:
 
     Attributes:
         state: body state after the command (after relaxing if it was stopped).
-        executed_delta: the Δl the body executed [m], (10,): its new l_ref minus the old (after clipping;
+        executed_delta: the Δl the body executed [m], (n_muscles,): its new l_ref minus the old (after clipping;
             a body with actuator noise reports the noisy one); zero if stopped.
         clipped: True if ‖Δl‖ was clipped to C_length or l_ref to the motor travel.
         stopped: True if the tension limit stopped the command.
@@ -108,14 +108,16 @@ class SafetyGuard:
         self.softened += int(block.sum())
         return np.where(block, 0.0, delta), True
 
-    def clip(self, delta: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Reject NaN/inf; scale Δl down to ‖Δl‖₂ ≤ C_length. Returns (Δl, clipped)."""
+    def clip(self, delta: np.ndarray, n_muscles: int | None = None) -> tuple[np.ndarray, bool]:
+        """Reject NaN/inf and a shape other than (n_muscles,) (None: any 1-D shape); scale Δl down to
+        ‖Δl‖₂ ≤ C_length. Returns (Δl, clipped)."""
         try:
             delta = np.asarray(delta, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise UnsafeCommandError(f"Δl must be 10 numbers [m], got {delta!r}") from exc
-        if delta.shape != (10,):
-            raise UnsafeCommandError(f"Δl must have shape (10,), got {delta.shape}")
+            raise UnsafeCommandError(f"Δl must be {n_muscles or 'one per muscle'} numbers [m], got {delta!r}") from exc
+        if delta.ndim != 1 or (n_muscles is not None and delta.shape != (n_muscles,)):
+            want = f"({n_muscles},)" if n_muscles is not None else "(n_muscles,)"
+            raise UnsafeCommandError(f"Δl must have shape {want}, got {delta.shape}")
         if not np.all(np.isfinite(delta)):
             raise UnsafeCommandError(f"controller returned NaN/inf Δl: {delta}")
         norm = float(np.linalg.norm(delta))
@@ -135,11 +137,11 @@ class SafetyGuard:
         """Send l_ref = state.length_ref + clip(Δl) to `body` (with the slack take-up unless `slack_take_up` is
         False, e.g. for fixed press offsets); never raises on over-tension.
 
-        With `theta_ref` [rad], (5,), the target the Δl aims at is checked against `body.joint_limits` first
-        (`InvalidTargetError`, nothing sent)."""
+        With `theta_ref` [rad], (n_joints,), the target the Δl aims at is checked against `body.joint_limits`
+        first (`InvalidTargetError`, nothing sent)."""
         if theta_ref is not None:
-            check_theta_ref(theta_ref, body.joint_limits)
-        delta, clipped = self.clip(delta)
+            check_theta_ref(theta_ref, body.joint_limits, joint_names=tuple(body.joint_names))
+        delta, clipped = self.clip(delta, len(state.length_ref))
         if slack_take_up:
             delta, _ = self.take_up(delta, state.tension)
         delta, softened = self.soften(delta, state.tension)
@@ -152,7 +154,9 @@ class SafetyGuard:
             new = body.command(target, duration=duration)
         except TensionLimitError as exc:
             after = exc.state
-            return GuardedOutcome(after, np.zeros(10), clipped, True, str(exc), exc.muscle, _slack_names(body, after))
+            return GuardedOutcome(
+                after, np.zeros_like(delta), clipped, True, str(exc), exc.muscle, _slack_names(body, after)
+            )
         executed = np.asarray(new.length_ref, float) - state.length_ref  # what the body reports it executed
         return GuardedOutcome(new, executed, clipped, False, "", None, _slack_names(body, new))
 

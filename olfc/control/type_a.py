@@ -16,6 +16,7 @@ class TypeAController(FeedbackController):
 
     def __init__(self, network: TypeANetwork) -> None:
         self.network = network
+        self.design = network.design
 
     def delta_length(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
         return self.network.delta_length(self.current_theta(state), np.asarray(theta_ref, float))

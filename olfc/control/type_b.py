@@ -56,6 +56,7 @@ class TypeBController(FeedbackController):
         if step not in ("normalized", "paper"):
             raise ConfigError(f"step must be 'normalized' or 'paper', got {step!r}")
         self.network, self.geo, self.loss = network, geo, loss
+        self.design = geo.design
         self.n_update, self.n_batch, self.gamma_max = n_update, n_batch, gamma_max
         self.alpha_per_mm, self.step = alpha_per_mm, step
         self.fallback_on_stall, self.stall_ratio = fallback_on_stall, stall_ratio

@@ -40,12 +40,12 @@ def _median_ms(fn, args_list) -> float:
 def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
     record = Run("bench", config, out_dir)
     rng = np.random.default_rng(config.seed)
-    geo = GeometricModel()
+    geo = GeometricModel(config.design)
     n = max(100, config.calls)
-    thetas, refs = draw_starts(rng, n), draw_starts(rng, n)
-    states = [
-        BodyState(t, np.zeros(10), rng.uniform(0, 100, 10), np.zeros(10), 0.0, np.zeros(10, bool)) for t in thetas
-    ]
+    box = geo.design.start_range_deg
+    thetas, refs = draw_starts(rng, n, box), draw_starts(rng, n, box)
+    m = geo.n_muscles
+    states = [BodyState(t, np.zeros(m), rng.uniform(0, 100, m), np.zeros(m), 0.0, np.zeros(m, bool)) for t in thetas]
     pre = config.pretrain()
     b, a, bt = (
         make_learned(v, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=pre)
@@ -53,7 +53,7 @@ def run(config: BenchConfig, out_dir: Path, progress: bool = True) -> dict:
     )
     bfc = bfc_controller(geo)
     for k in range(b.learner.config.n_thre + 1):  # fill the store past N_thre
-        b.learner.store.add(thetas[k], refs[k], rng.normal(0, 0.01, 10), states[k].tension)
+        b.learner.store.add(thetas[k], refs[k], rng.normal(0, 0.01, m), states[k].tension)
     cases = list(zip(states, refs, strict=True))
     metrics = {
         "type_b_solve_ms": _median_ms(b.controller.delta_length, cases),

@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from olfc.design import Design
 from olfc.errors import ConfigError
-from olfc.experiments.common import make_arm
+from olfc.experiments.common import check_design, design_field, make_arm
 from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import bfc_controller
 from olfc.experiments.report import plt, save_figure
 from olfc.learning.pretraining import PretrainConfig
-from olfc.protocol import START_RANGE_DEG, THETA_0_DEG, ProtocolConfig, draw_starts, parse_target_deg, run_graph
+from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
 from olfc.sim.oracle import OracleController
 from olfc.variants import DEFAULT_LEARNED, PAPER_VARIANTS, VARIANTS, make_learned
 
@@ -44,10 +45,15 @@ TENSION_MARGIN = 1.05
 CONVERGE_DEG = 2.0
 
 
-def default_targets_deg() -> list[list[float]]:
-    """θ_0 and two targets drawn uniformly from the start box with `TARGET_SEED` [deg]."""
-    drawn = np.rad2deg(draw_starts(np.random.default_rng(TARGET_SEED), 2, START_RANGE_DEG))
-    return [list(THETA_0_DEG)] + [[round(float(v), 1) for v in row] for row in drawn]
+def default_targets_deg(design: Design | str | None = None) -> list[list[float]]:
+    """The default targets of `design` (None: the default design) [deg]: the design file's
+    `benchmark_targets_deg` if it has them, else θ_0 and two targets drawn uniformly from the design's start box
+    with `TARGET_SEED`."""
+    d = check_design(design) if isinstance(design, str) or design is None else design
+    if d.benchmark_targets_deg is not None:
+        return [list(t) for t in d.benchmark_targets_deg]
+    drawn = np.rad2deg(draw_starts(np.random.default_rng(TARGET_SEED), 2, d.start_range_deg))
+    return [list(d.reference_posture_deg)] + [[round(float(v), 1) for v in row] for row in drawn]
 
 
 @dataclass(frozen=True)
@@ -56,7 +62,11 @@ class BenchmarkConfig:
 
     body_seeds: str = field(default="0,1,2", metadata={"help": "comma list of body seeds"})
     targets: str = field(
-        default="", metadata={"help": "';'-separated targets of 5 angles [deg] (default: θ_0 + 2 drawn from the box)"}
+        default="",
+        metadata={
+            "help": "';'-separated targets, one angle per joint [deg] (default: the design's, for left_arm θ_0 + 2 "
+            "drawn from the start box)"
+        },
     )
     variants: str = field(default="", metadata={"help": f"extra variants, comma list from {','.join(VARIANTS)}"})
     seed: int = field(default=0, metadata={"help": "seed of the starts and learning batches"})
@@ -70,8 +80,10 @@ class BenchmarkConfig:
     dither_deg: float = field(default=0.0, metadata={"help": "dithered settling [deg] (0 = plain commands)"})
     pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
     pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+    design: str = design_field()
 
     def __post_init__(self) -> None:
+        check_design(self.design)
         if self.seed < 0:
             raise ConfigError(f"--seed must be >= 0, got {self.seed}")
         for name in ("learn_episodes", "eval_starts", "trials"):
@@ -99,13 +111,11 @@ class BenchmarkConfig:
         return seeds
 
     def target_list(self) -> list[np.ndarray]:
-        """Targets [rad]; each checked against the joint limits."""
-        from olfc.body import JOINT_LIMITS_DEG
-        from olfc.protocol import validate_target
-
+        """Targets [rad]; each checked against the design's joint limits."""
+        d = check_design(self.design)
         texts = [t for t in self.targets.split(";") if t.strip()] if self.targets.strip() else None
-        rows = [parse_target_deg(t) for t in texts] if texts else [np.deg2rad(t) for t in default_targets_deg()]
-        return [validate_target(t, np.deg2rad(JOINT_LIMITS_DEG)) for t in rows]
+        rows = [parse_target_deg(t, d) for t in texts] if texts else [np.deg2rad(t) for t in default_targets_deg(d)]
+        return [validate_target(t, d.joint_limits, d.joint_names) for t in rows]
 
     def variant_list(self) -> list[str]:
         """Learned rows in order: the paper's A and B, the extra variants, the default learned one."""
@@ -114,7 +124,7 @@ class BenchmarkConfig:
 
 
 def _body(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray):
-    arm, geo = make_arm(body_seed, config.seed)
+    arm, geo = make_arm(body_seed, config.seed, config.design)
     if config.dither_deg > 0:
         from olfc.control.dither import DitherConfig, DitheredBody
 
@@ -135,7 +145,8 @@ def _row(graph, extra: dict | None = None) -> dict:
 
 def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progress: bool) -> dict:
     rng = np.random.default_rng(config.seed)
-    eval_starts, learn_starts = draw_starts(rng, config.eval_starts), draw_starts(rng, config.learn_episodes)
+    box = check_design(config.design).start_range_deg
+    eval_starts, learn_starts = draw_starts(rng, config.eval_starts, box), draw_starts(rng, config.learn_episodes, box)
     eval_proto = ProtocolConfig(n_trial_max=config.trials, n_rand_max=config.eval_starts)
     learn_proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.learn_episodes)
     pretrain = PretrainConfig(samples=config.pretrain_samples, epochs=config.pretrain_epochs)
@@ -164,7 +175,7 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
             },
         )
     if config.oracle_starts > 0:
-        arm, geo = make_arm(body_seed, config.seed)
+        arm, geo = make_arm(body_seed, config.seed, config.design)
         oracle = OracleController(arm, geo, config.oracle_rollouts)
         starts = eval_starts[: config.oracle_starts]
         graph = run_graph(arm, oracle, theta_ref, starts, geo.motor_lengths, eval_proto)

@@ -14,7 +14,14 @@ from pathlib import Path
 import numpy as np
 
 from olfc.control import BasicFeedback, GeometricFeedback
-from olfc.experiments.common import build_self_body_jmm, make_arm
+from olfc.experiments.common import (
+    PAPER_TARGET_DEG,
+    build_self_body_jmm,
+    check_design,
+    design_field,
+    make_arm,
+    resolve_target_deg,
+)
 from olfc.experiments.harness import Run
 from olfc.experiments.report import plt, save_figure
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph, validate_target
@@ -28,7 +35,10 @@ class BFCConfig:
 
     seed: int = field(default=0, metadata={"help": "seed of start postures, data collection, noise"})
     body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
-    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+    target_deg: str = field(
+        default=PAPER_TARGET_DEG,
+        metadata={"help": "θ_ref, one angle per joint [deg] (default: the paper's θ_0; another design's θ_0 there)"},
+    )
     n_trial_max: int = field(default=10, metadata={"help": "feedback steps per episode"})
     n_rand_max: int = field(default=5, metadata={"help": "random start postures"})
     self_body_samples: int = field(default=300, metadata={"help": "random commands for the self-body data"})
@@ -40,9 +50,11 @@ class BFCConfig:
     site_error_mm: float = field(
         default=2.5, metadata={"help": "std of the body's muscle-site errors against the design [mm]"}
     )
+    design: str = design_field()
 
     def __post_init__(self) -> None:
-        parse_target_deg(self.target_deg)
+        object.__setattr__(self, "target_deg", resolve_target_deg(self.target_deg, self.design))
+        parse_target_deg(self.target_deg, self.design)
         from olfc.errors import ConfigError
 
         if not (np.isfinite(self.friction_scale) and 0.0 <= self.friction_scale <= 10.0):
@@ -54,16 +66,19 @@ class BFCConfig:
         """`SimArmConfig` fields this experiment changes."""
         from olfc.sim import SimArmConfig
 
-        friction = tuple(self.friction_scale * f for f in SimArmConfig().joint_friction_Nm)
+        friction = tuple(self.friction_scale * f for f in SimArmConfig(design=self.design).joint_friction_Nm)
         return {"joint_friction_Nm": friction, "site_error_mm": self.site_error_mm}
 
 
 def run(config: BFCConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     record = Run("bfc", config, out_dir)
-    arm, geo = make_arm(config.body_seed, config.seed, **config.body_overrides())
-    theta_ref = validate_target(parse_target_deg(config.target_deg), arm.joint_limits)
-    proto = ProtocolConfig(n_trial_max=config.n_trial_max, n_rand_max=config.n_rand_max)
+    design = check_design(config.design)
+    arm, geo = make_arm(config.body_seed, config.seed, config.design, **config.body_overrides())
+    theta_ref = validate_target(parse_target_deg(config.target_deg, design), arm.joint_limits, arm.joint_names)
+    proto = ProtocolConfig(
+        n_trial_max=config.n_trial_max, n_rand_max=config.n_rand_max, start_range_deg=design.start_range_deg.copy()
+    )
     starts = draw_starts(np.random.default_rng(config.seed), proto.n_rand_max, proto.start_range_deg)
 
     jmms = build_self_body_jmm(

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES, MusculoskeletalBody
-from olfc.experiments.common import build_self_body_jmm
+from olfc.body import MusculoskeletalBody
+from olfc.experiments.common import build_self_body_jmm, check_design, design_field
 from olfc.experiments.harness import Run
 from olfc.experiments.report import plt, save_figure
 from olfc.geometric import GeometricModel
@@ -49,9 +49,12 @@ class HysteresisConfig:
     )
     self_body_samples: int = field(default=300, metadata={"help": "random commands to train the JMM"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where the pretrained JMM is cached"})
+    design: str = design_field()
 
     def __post_init__(self) -> None:
         from olfc.errors import ConfigError
+
+        check_design(self.design, default_only="the paper's sweeps are of the left arm's E-p and S-r joints")
 
         if self.cycles < 2:
             raise ConfigError(f"cycles must be >= 2 (cycle 1 is discarded), got {self.cycles}")
@@ -69,8 +72,8 @@ class SweepResult:
     theta_ref: np.ndarray
     theta_cur: np.ndarray
     time: np.ndarray
-    tension: np.ndarray  # (cycles, 2, n, 10) [N]
-    slack: np.ndarray  # (cycles, 2, n, 10) bool
+    tension: np.ndarray  # (cycles, 2, n, n_muscles) [N]
+    slack: np.ndarray  # (cycles, 2, n, n_muscles) bool
 
 
 def sweep_joint(
@@ -85,7 +88,7 @@ def sweep_joint(
 ) -> SweepResult:
     """Stream θ_ref(t) for `joint` (0 → `amplitude` [rad] → 0, `cycles` times) to the body.
 
-    `length_model(θ) -> l_ref` maps a posture [rad], (5,), to motor lengths [m], (10,).
+    `length_model(θ) -> l_ref` maps a posture [rad], (n_joints,), to motor lengths [m], (n_muscles,).
     """
     n = max(1, round(half_period_s / command_dt_s))
     out = np.linspace(0.0, amplitude, n + 1)[1:]
@@ -95,13 +98,14 @@ def sweep_joint(
     theta_ref = np.broadcast_to(profile, shape).copy()
     theta_cur = np.empty(shape)
     times = np.empty(shape)
-    tension = np.empty((*shape, 10))
-    slack = np.empty((*shape, 10), dtype=bool)
-    name = JOINT_NAMES[joint]
+    n_muscles = len(body.muscle_names)
+    tension = np.empty((*shape, n_muscles))
+    slack = np.empty((*shape, n_muscles), dtype=bool)
+    name = body.joint_names[joint]
     for c in tqdm(range(cycles), desc=f"sweep {name}", disable=not progress, leave=False):
         for b in range(2):
             for k in range(n):
-                target = np.zeros(len(JOINT_NAMES))
+                target = np.zeros(len(body.joint_names))
                 target[joint] = profile[b, k]
                 s = body.command(length_model(target), duration=command_dt_s, settle=False)
                 if s.theta is None:
@@ -140,8 +144,8 @@ def analyse_sweep(sweep: SweepResult) -> dict:
 def design_error_mm(arm: SimulatedArm, geo: GeometricModel, n: int, rng: np.random.Generator) -> dict:
     """Design vs true muscle-length changes from θ = 0 over `n` random postures [mm]."""
     lim = arm.joint_limits
-    theta = rng.uniform(lim[:, 0], lim[:, 1], size=(n, len(JOINT_NAMES)))
-    zero = np.zeros((1, len(JOINT_NAMES)))
+    theta = rng.uniform(lim[:, 0], lim[:, 1], size=(n, len(lim)))
+    zero = np.zeros((1, len(lim)))
     true = arm.path_lengths(theta) - arm.path_lengths(zero)
     design = geo.lengths(theta) - geo.lengths(zero)
     err = (true - design) * 1e3
@@ -156,9 +160,9 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
     """Run both sweeps on a fresh simulated arm; write metrics.json, trajectory.csv and PNGs."""
     out_dir = Path(out_dir)
     record = Run("hysteresis", config, out_dir)
-    arm_config = SimArmConfig(body_seed=config.body_seed)
+    arm_config = SimArmConfig(body_seed=config.body_seed, design=config.design)
     arm = SimulatedArm(arm_config, seed=config.seed)
-    geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
+    geo = GeometricModel(arm.design).with_zero_offset(arm.zero_posture_lengths())
     length_model = geo.motor_lengths
     model_note = "geometric model + zero-posture offset"
     if config.length_model == "jmm":
@@ -167,7 +171,7 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
         )
         length_model = lambda q: jmms.after.lengths(q, 30.0)  # noqa: E731 - paper: f_const = 30 N
         model_note = f"self-body JMM h(θ, 30 N) trained on {len(jmms.data.theta)} samples"
-        arm.command(length_model(np.zeros(len(JOINT_NAMES))))  # back to θ = 0 by a command, never teleported
+        arm.command(length_model(np.zeros(geo.n_joints)))  # back to θ = 0 by a command, never teleported
     sim0, wall0 = arm.sim_seconds, arm.wall_seconds
 
     sweeps = []
@@ -176,7 +180,7 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
             sweep_joint(
                 arm,
                 length_model,
-                JOINT_NAMES.index(joint),
+                arm.joint_names.index(joint),
                 np.deg2rad(amp_deg),
                 config.cycles,
                 config.half_period_s,
@@ -185,8 +189,8 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
             )
         )
     realtime = (arm.sim_seconds - sim0) / max(arm.wall_seconds - wall0, 1e-9)
-    tensions = np.concatenate([s.tension.reshape(-1, 10) for s in sweeps])
-    slack = np.concatenate([s.slack.reshape(-1, 10) for s in sweeps])
+    tensions = np.concatenate([s.tension.reshape(-1, geo.n_muscles) for s in sweeps])
+    slack = np.concatenate([s.slack.reshape(-1, geo.n_muscles) for s in sweeps])
     design_error = design_error_mm(arm, geo, config.design_error_postures, np.random.default_rng(config.seed))
     metrics = {
         "joints": {s.joint: analyse_sweep(s) for s in sweeps},

@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.body import MUSCLE_NAMES
-from olfc.experiments.common import build_self_body_jmm, make_arm
+from olfc.experiments.common import build_self_body_jmm, check_design, design_field, make_arm
 from olfc.experiments.harness import Run
 from olfc.experiments.report import plt, save_figure
 
@@ -27,12 +26,17 @@ class JMMTrainConfig:
     self_body_samples: int = field(default=300, metadata={"help": "random commands for the self-body data"})
     self_body_noise_mm: float = field(default=3.0, metadata={"help": "noise on self-body commands [mm]"})
     cache_dir: str = field(default="runs/cache", metadata={"help": "where the pretrained JMM is cached"})
+    design: str = design_field()
+
+    def __post_init__(self) -> None:
+        check_design(self.design)
 
 
 def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
     out_dir = Path(out_dir)
     record = Run("jmm", config, out_dir)
-    arm, geo = make_arm(config.body_seed, config.seed)
+    arm, geo = make_arm(config.body_seed, config.seed, config.design)
+    muscles = geo.muscle_names
     jmms = build_self_body_jmm(
         arm,
         geo,
@@ -55,16 +59,16 @@ def run(config: JMMTrainConfig, out_dir: Path, progress: bool = True) -> dict:
         "sensor_fit_before_mm_rms": jmms.sensor_fit_before_mm_rms,
         "sensor_fit_after_mm_rms": jmms.sensor_fit_mm_rms,
         "sensor_fit_per_muscle_mm_rms": {
-            k: dict(zip(MUSCLE_NAMES, np.sqrt(np.mean(e**2, axis=0)), strict=True)) for k, e in err.items()
+            k: dict(zip(muscles, np.sqrt(np.mean(e**2, axis=0)), strict=True)) for k, e in err.items()
         },
         "self_body_samples": len(data.theta),
         "self_body_rejected": data.rejected,
     }
     fig, ax = plt.subplots(figsize=(9, 3.6))
-    x = np.arange(len(MUSCLE_NAMES))
+    x = np.arange(len(muscles))
     for off, (k, e) in enumerate(err.items()):
         ax.bar(x + (off - 0.5) * 0.4, np.sqrt(np.mean(e**2, axis=0)), width=0.4, label=f"JMM {k} sensor training")
-    ax.set_xticks(x, MUSCLE_NAMES, rotation=30, ha="right")
+    ax.set_xticks(x, muscles, rotation=30, ha="right")
     ax.set_ylabel("held-out RMS error [mm]")
     ax.grid(alpha=0.3, axis="y")
     ax.legend()

@@ -22,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.body import JOINT_NAMES
 from olfc.control.band_edge import BandEdgeController
 from olfc.errors import ConfigError
 from olfc.experiments.benchmark import default_targets_deg
-from olfc.experiments.common import make_arm
+from olfc.experiments.common import check_design, design_field, make_arm
 from olfc.experiments.harness import Run
 from olfc.experiments.report import save_figure
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, run_graph
@@ -43,13 +42,17 @@ class ModelAccuracyConfig:
     """Options of `olfc-experiment model-accuracy` (deg at the edge)."""
 
     body_seed: int = field(default=0, metadata={"help": "seed of the simulated body's manufacturing errors"})
-    target_deg: str = field(default="", metadata={"help": "θ_ref, 5 angles [deg] (default: the benchmark's second)"})
+    target_deg: str = field(
+        default="", metadata={"help": "θ_ref, one angle per joint [deg] (default: the benchmark's second)"}
+    )
     seed: int = field(default=0, metadata={"help": "seed of the start postures"})
     learn_episodes: int = field(default=10, metadata={"help": "learning episodes (5 trials each)"})
     eval_starts: int = field(default=5, metadata={"help": "evaluation episodes"})
     trials: int = field(default=10, metadata={"help": "feedback steps per evaluation episode"})
+    design: str = design_field()
 
     def __post_init__(self) -> None:
+        check_design(self.design)
         if self.body_seed < 0 or self.seed < 0:
             raise ConfigError(f"--body-seed and --seed must be >= 0, got {self.body_seed}, {self.seed}")
         for name in ("learn_episodes", "eval_starts", "trials"):
@@ -58,8 +61,11 @@ class ModelAccuracyConfig:
         self.theta_ref()
 
     def theta_ref(self) -> np.ndarray:
-        """θ_ref [rad], (5,)."""
-        return parse_target_deg(self.target_deg) if self.target_deg.strip() else np.deg2rad(default_targets_deg()[1])
+        """θ_ref [rad], (n_joints,)."""
+        d = check_design(self.design)
+        if self.target_deg.strip():
+            return parse_target_deg(self.target_deg, d)
+        return np.deg2rad(default_targets_deg(d)[1])
 
 
 class _RecordingBandEdge(BandEdgeController):
@@ -112,9 +118,10 @@ def run(config: ModelAccuracyConfig, out_dir: Path, progress: bool = True) -> di
     out_dir.mkdir(parents=True, exist_ok=True)
     record = Run("model-accuracy", config, out_dir)
     theta_ref = config.theta_ref()
-    arm, geo = make_arm(config.body_seed, 0)
+    arm, geo = make_arm(config.body_seed, 0, config.design)
     rng = np.random.default_rng(config.seed)
-    eval_starts, learn_starts = draw_starts(rng, config.eval_starts), draw_starts(rng, config.learn_episodes)
+    box = geo.design.start_range_deg
+    eval_starts, learn_starts = draw_starts(rng, config.eval_starts, box), draw_starts(rng, config.learn_episodes, box)
     statics = LearnedStatics(geo)
     controller = _RecordingBandEdge(statics)
     learn = ProtocolConfig(n_trial_max=5)
@@ -158,6 +165,7 @@ def run(config: ModelAccuracyConfig, out_dir: Path, progress: bool = True) -> di
         "body_seed": config.body_seed,
         "target_deg": np.rad2deg(theta_ref).tolist(),
         "friction_Nm": list(arm.config.joint_friction_Nm),
+        "joint_names": list(arm.joint_names),
         "prediction_error": prediction,
         "torque_error": torque,
         "mean_deg": graph.mean_deg.tolist(),
@@ -172,13 +180,13 @@ def _plot(out_dir: Path, m: dict) -> None:
 
     rows = [r for r in m["torque_error"] if r["n"]]
     fig, axes = plt.subplots(1, max(1, len(rows)), figsize=(4 * max(1, len(rows)), 3.2), squeeze=False)
-    x = np.arange(5)
+    x = np.arange(len(m["friction_Nm"]))
     for ax, r in zip(axes[0], rows, strict=False):
         ax.bar(x - 0.25, r["design_rms_Nm"], 0.25, label="design G")
         ax.bar(x, r["learned_rms_Nm"], 0.25, label="learned G")
         ax.bar(x + 0.25, m["friction_Nm"], 0.25, label="friction band", color="0.7")
         ax.set_title(f"rests at peak {r['peak_tension_N']} N (n={r['n']})", fontsize=8)
-        ax.set_xticks(x, list(JOINT_NAMES), fontsize=6)
+        ax.set_xticks(x, list(m["joint_names"]), fontsize=6)
     axes[0, 0].set_ylabel("RMS torque error [N·m]")
     axes[0, 0].legend(fontsize=6)
     save_figure(fig, out_dir, "model_accuracy.png")

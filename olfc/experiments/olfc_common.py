@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from olfc.body import JOINT_LIMITS_DEG
 from olfc.control import GeometricFeedback
 from olfc.control.base import FeedbackController
 from olfc.errors import ConfigError
+from olfc.experiments.common import PAPER_TARGET_DEG, check_design, design_field, resolve_target_deg
 from olfc.geometric import GeometricModel
 from olfc.learning.pretraining import PretrainConfig
 from olfc.protocol import ProtocolConfig, draw_starts, parse_target_deg, validate_target
@@ -32,6 +32,7 @@ __all__ = [
     "make_body",
     "setup",
 ]
+
 
 def bfc_controller(geo: GeometricModel) -> FeedbackController:
     """The BFC baseline of the OLFC experiments (geometric BFC)."""
@@ -53,6 +54,10 @@ class ExperimentBase:
     cache_dir: str = field(default="runs/cache", metadata={"help": "where pretrained networks are cached"})
     pretrain_samples: int = field(default=60000, metadata={"help": "geometric pretraining samples"})
     pretrain_epochs: int = field(default=150, metadata={"help": "geometric pretraining epochs"})
+    design: str = design_field()
+
+    def __post_init__(self) -> None:
+        check_design(self.design)
 
     def pretrain(self) -> PretrainConfig:
         return PretrainConfig(samples=self.pretrain_samples, epochs=self.pretrain_epochs)
@@ -62,7 +67,10 @@ class ExperimentBase:
 class TargetExperiment(ExperimentBase):
     """An experiment toward one θ_ref: learning on `n_learn` starts, evaluation on `n_eval` others."""
 
-    target_deg: str = field(default="30,-30,30,-60,30", metadata={"help": "θ_ref 'S-r,S-p,S-y,E-p,E-y' [deg]"})
+    target_deg: str = field(
+        default=PAPER_TARGET_DEG,
+        metadata={"help": "θ_ref, one angle per joint [deg] (default: the paper's θ_0; another design's θ_0 there)"},
+    )
     n_learn: int = field(default=10, metadata={"help": "learning episodes (random starts), paper: 10"})
     n_eval: int = field(default=5, metadata={"help": "evaluation starts, paper: 5"})
     n_trial_eval: int = field(default=5, metadata={"help": "feedback steps per evaluation episode"})
@@ -72,7 +80,9 @@ class TargetExperiment(ExperimentBase):
     )
 
     def __post_init__(self) -> None:
-        parse_target_deg(self.target_deg)
+        super().__post_init__()
+        object.__setattr__(self, "target_deg", resolve_target_deg(self.target_deg, self.design))
+        parse_target_deg(self.target_deg, self.design)
         if not 0.0 <= self.dither_deg <= 30.0:
             raise ConfigError(f"--dither-deg must be within [0, 30] deg, got {self.dither_deg}")
 
@@ -96,7 +106,7 @@ def make_body(config: TargetExperiment, theta_ref: np.ndarray, **overrides) -> t
     from olfc.control.dither import DitherConfig, DitheredBody
     from olfc.experiments.common import make_arm
 
-    arm, geo = make_arm(config.body_seed, config.seed, **overrides)
+    arm, geo = make_arm(config.body_seed, config.seed, config.design, **overrides)
     if config.dither_deg > 0:
         arm = DitheredBody(arm, geo, DitherConfig(amplitude=np.deg2rad(config.dither_deg)), theta_hint=theta_ref)
     return arm, geo
@@ -104,10 +114,12 @@ def make_body(config: TargetExperiment, theta_ref: np.ndarray, **overrides) -> t
 
 def setup(config: TargetExperiment, n_trial_learn: int = 5) -> Setup:
     """Arm, validated θ_ref and the seeded evaluation and learning starts (evaluation drawn first)."""
-    theta_ref = validate_target(parse_target_deg(config.target_deg), np.deg2rad(JOINT_LIMITS_DEG))
+    design = check_design(config.design)
+    theta_ref = validate_target(parse_target_deg(config.target_deg, design), design.joint_limits, design.joint_names)
     arm, geo = make_body(config, theta_ref)
     rng = np.random.default_rng(config.seed)
-    eval_starts, learn_starts = draw_starts(rng, config.n_eval), draw_starts(rng, config.n_learn)
+    box = design.start_range_deg
+    eval_starts, learn_starts = draw_starts(rng, config.n_eval, box), draw_starts(rng, config.n_learn, box)
     return Setup(
         arm,
         geo,

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from olfc.design import get_design
 from olfc.experiments.common import make_arm
 from olfc.experiments.harness import Run
 from olfc.experiments.olfc_common import ExperimentBase, bfc_controller
@@ -54,18 +55,19 @@ def run(config: QuantitativeConfig, out_dir: Path, progress: bool = True) -> dic
     out_dir = Path(out_dir)
     record = Run("quantitative", config, out_dir)
     rng = np.random.default_rng(config.seed)
-    targets = draw_starts(rng, config.n_targets)
-    starts = draw_starts(rng, config.n_eval)
+    box = get_design(config.design).start_range_deg
+    targets = draw_starts(rng, config.n_targets, box)
+    starts = draw_starts(rng, config.n_eval, box)
     proto = ProtocolConfig(n_trial_max=5, n_rand_max=config.n_eval)
-    arm, geo = make_arm(config.body_seed, config.seed)
+    arm, geo = make_arm(config.body_seed, config.seed, config.design)
     lc = make_learned(
         config.variant, geo, Path(config.cache_dir), config.seed, progress=progress, pretrain=config.pretrain()
     )
     metrics: dict = {}
     metrics["BFC"] = _evaluate(arm, bfc_controller(geo), targets, starts, geo.motor_lengths, proto, progress, "BFC")
-    arm, geo = make_arm(config.body_seed, config.seed)
+    arm, geo = make_arm(config.body_seed, config.seed, config.design)
     metrics["before"] = _evaluate(arm, lc.controller, targets, starts, geo.motor_lengths, proto, progress, "before")
-    learn_starts, learn_targets = draw_starts(rng, config.n_moves), draw_starts(rng, config.n_moves)
+    learn_starts, learn_targets = draw_starts(rng, config.n_moves, box), draw_starts(rng, config.n_moves, box)
     for s, t in tqdm(
         list(zip(learn_starts, learn_targets, strict=True)), desc="learning", disable=not progress, leave=False
     ):

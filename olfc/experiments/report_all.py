@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, situations, structures
+from olfc.experiments.common import check_design, design_field
 from olfc.experiments.harness import Run
 
 __all__ = ["AllConfig", "run"]
@@ -35,6 +36,12 @@ class AllConfig:
         default="runs/benchmark/metrics.json",
         metadata={"help": "metrics.json of `olfc-experiment benchmark`: its table in report.md (read if it exists)"},
     )
+    design: str = design_field()
+
+    def __post_init__(self) -> None:
+        check_design(
+            self.design, default_only="the paper's findings are about the left arm (the stamp task among them)"
+        )
 
 
 def _yn(ok: bool, partly: bool = False) -> str:

@@ -27,14 +27,18 @@ __all__ = ["main", "update_times_ms"]
 def _learner(n_store: int, seed: int = 0) -> OnlineLearner:
     """A learner on an untrained, scaled Type B network with `n_store` random samples in memory."""
     rng = np.random.default_rng(seed)
-    pool = geometric_transitions(GeometricModel(), 300, PretrainConfig(), seed=seed)
+    geo = GeometricModel()
+    pool = geometric_transitions(geo, 300, PretrainConfig(), seed=seed)
     torch.manual_seed(seed)
     net = TypeBNetwork.create()
+    nj, nm = geo.n_joints, geo.n_muscles
     x, y = net.inputs_targets(pool)
     net.mlp.set_scaling(x, y)
     learner = OnlineLearner(net, pool, OnlineConfig(), rng=seed)
     for _ in range(n_store):
-        learner.store.add(rng.normal(0, 0.3, 5), rng.normal(0, 0.3, 5), rng.normal(0, 0.01, 10), rng.uniform(0, 50, 10))
+        learner.store.add(
+            rng.normal(0, 0.3, nj), rng.normal(0, 0.3, nj), rng.normal(0, 0.01, nm), rng.uniform(0, 50, nm)
+        )
     return learner
 
 

@@ -75,7 +75,7 @@ class OnlineLearner:
         self.pool = pool
         self.config = config
         self.rng = np.random.default_rng(rng)
-        self.store = TransitionStore(config.c_length_m, store_path)
+        self.store = TransitionStore(config.c_length_m, store_path, network.design)
         self.updates = 0
         self.frozen = False
         self.last_batch: TransitionBatch | None = None

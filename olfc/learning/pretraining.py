@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from olfc.body import JOINT_LIMITS_DEG
+from olfc.design import Design
 from olfc.geometric import GeometricModel
 from olfc.networks.checkpoint import load_cached
 from olfc.networks.mlp import fit
@@ -26,7 +26,6 @@ from olfc.networks.transition import (
     TypeBNetwork,
     load_transition_network,
 )
-from olfc.protocol import START_RANGE_DEG
 from olfc.validation import check_int, check_number, check_range_pair, check_sizes
 
 __all__ = ["PretrainConfig", "geometric_transitions", "make_network", "pretrained_network"]
@@ -69,11 +68,12 @@ class PretrainConfig:
 def geometric_transitions(geo: GeometricModel, n: int, config: PretrainConfig, seed: int) -> TransitionBatch:
     """`n` geometric transitions (see the module docstring)."""
     rng = np.random.default_rng(seed)
-    box = np.deg2rad(START_RANGE_DEG + np.array([-config.margin_deg, config.margin_deg]))
-    lim = np.deg2rad(JOINT_LIMITS_DEG)
+    design = geo.design
+    box = np.deg2rad(design.start_range_deg + np.array([-config.margin_deg, config.margin_deg]))
+    lim = np.deg2rad(design.joint_limits_deg)
     box = np.stack([np.maximum(box[:, 0], lim[:, 0]), np.minimum(box[:, 1], lim[:, 1])], axis=1)
-    theta = rng.uniform(box[:, 0], box[:, 1], size=(n, 5))
-    theta_next = theta + rng.normal(0.0, config.sigma_rad, size=(n, 5))
+    theta = rng.uniform(box[:, 0], box[:, 1], size=(n, design.n_joints))
+    theta_next = theta + rng.normal(0.0, config.sigma_rad, size=(n, design.n_joints))
     for _ in range(100):
         bad = (theta_next < lim[:, 0]) | (theta_next > lim[:, 1])
         if not bad.any():
@@ -81,16 +81,17 @@ def geometric_transitions(geo: GeometricModel, n: int, config: PretrainConfig, s
         theta_next[bad] = theta[bad] + rng.normal(0.0, config.sigma_rad, size=int(bad.sum()))
     theta_next = np.clip(theta_next, lim[:, 0], lim[:, 1])
     delta = geo.lengths(theta_next) - geo.lengths(theta)
-    tension = rng.uniform(*config.tension_range_N, size=(n, 10))
+    tension = rng.uniform(*config.tension_range_N, size=(n, design.n_muscles))
     return TransitionBatch(theta, theta_next, delta, tension)
 
 
-def make_network(variant: str, config: PretrainConfig) -> TransitionNetwork:
-    """An untrained network for a variant name: 'A', 'B', 'B_tension', 'B_slack', 'B_delta'."""
+def make_network(variant: str, config: PretrainConfig, design: Design | str | None = None) -> TransitionNetwork:
+    """An untrained network of `design` (None: the default) for a variant name: 'A', 'B', 'B_tension', 'B_slack',
+    'B_delta'."""
     if variant == "A":
-        return TypeANetwork.create(config.hidden, config.online_lr)
+        return TypeANetwork.create(config.hidden, config.online_lr, design=design)
     context = {"B_tension": "tension", "B_slack": "slack"}.get(variant, "none")
-    return TypeBNetwork.create(config.hidden, config.online_lr, context, residual=variant == "B_delta")
+    return TypeBNetwork.create(config.hidden, config.online_lr, context, residual=variant == "B_delta", design=design)
 
 
 def pretrained_network(
@@ -109,13 +110,13 @@ def pretrained_network(
     repeatability) must not load a network fitted with another count.
     """
     torch.manual_seed(seed)  # the initial weights too: otherwise they depend on what ran before in the process
-    net = make_network(variant, config)
+    net = make_network(variant, config, geo.design)
     cache = None
     if cache_dir is not None:
-        design = hashlib.sha256(geo.design.read_bytes()).hexdigest()
+        design = hashlib.sha256(geo.design.mjcf.read_bytes()).hexdigest()
         tag = repr((variant, asdict(config), seed, design, torch.get_num_threads(), "seeded-init"))
         cache = Path(cache_dir) / f"pretrained_{variant}_{hashlib.sha256(tag.encode()).hexdigest()[:12]}.pt"
-        cached = load_cached(cache, lambda p: load_transition_network(p, net.kind, config.online_lr))
+        cached = load_cached(cache, lambda p: load_transition_network(p, net.kind, config.online_lr, geo.design))
         if cached is not None:
             return cached
     data = geometric_transitions(geo, config.samples, config, seed)

@@ -32,7 +32,7 @@ def collect_self_body_data(
     rng: np.random.Generator,
     progress: bool = False,
 ) -> SelfBodyData:
-    """Command `length_model(θ) + N(0, noise_m)` for each posture (N, 5); record the rest state.
+    """Command `length_model(θ) + N(0, noise_m)` for each posture (N, n_joints); record the rest state.
 
     Commands stopped by the tension limit are skipped (counted in `rejected`). Needs joint sensors.
     """
@@ -40,7 +40,7 @@ def collect_self_body_data(
     rejected = 0
     for q in tqdm(postures, desc="self-body data", disable=not progress, leave=False):
         lo, hi = body.length_range.T
-        target = np.clip(length_model(q) + rng.normal(0.0, noise_m, 10), lo, hi)
+        target = np.clip(length_model(q) + rng.normal(0.0, noise_m, len(lo)), lo, hi)
         try:
             s = body.command(target)
         except TensionLimitError:

@@ -2,9 +2,9 @@
 
 File format (JSON lines): the first line is a header
 ``{"olfc_transition_store": 1, "joint_names": [...], "muscle_names": [...], "units": {...}}``;
-every further line is one sample ``{"theta": [5], "theta_next": [5], "delta_length": [10],
-"tension": [10]}`` in rad, rad, m, N. Each accepted sample is written as one line, flushed and
-fsynced before `add` returns, so a killed run loses no stored sample.
+every further line is one sample ``{"theta": [J], "theta_next": [J], "delta_length": [M],
+"tension": [M]}`` in rad, rad, m, N (J joints, M muscles of the store's design). Each accepted sample
+is written as one line, flushed and fsynced before `add` returns, so a killed run loses no stored sample.
 
 Reopening (resume) keeps every complete sample whatever happened to the file:
 - a cut-off last line (a write interrupted by a kill) is dropped and cut from the file before the
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from olfc.body import JOINT_NAMES, MUSCLE_NAMES
+from olfc.design import Design, get_design
 from olfc.errors import OlfcError
 from olfc.networks.transition import TransitionBatch
 
@@ -35,7 +35,6 @@ __all__ = ["SCHEMA_VERSION", "StoreError", "StoreWarning", "TransitionStore"]
 SCHEMA_VERSION = 1
 _HEADER_KEY = "olfc_transition_store"
 _FIELDS = ("theta", "theta_next", "delta_length", "tension")
-_SIZES = {"theta": 5, "theta_next": 5, "delta_length": 10, "tension": 10}
 _UNITS = {"theta": "rad", "theta_next": "rad", "delta_length": "m", "tension": "N"}
 
 
@@ -47,11 +46,11 @@ class StoreWarning(UserWarning):
     """A stored line was skipped on load (cut off, corrupt, non-finite or ‖Δl‖₂ ≥ C_length)."""
 
 
-def _header() -> dict:
+def _header(design: Design) -> dict:
     return {
         _HEADER_KEY: SCHEMA_VERSION,
-        "joint_names": list(JOINT_NAMES),
-        "muscle_names": list(MUSCLE_NAMES),
+        "joint_names": list(design.joint_names),
+        "muscle_names": list(design.muscle_names),
         "units": _UNITS,
     }
 
@@ -62,6 +61,8 @@ class TransitionStore:
     Args:
         c_length: keep a sample only if ‖Δl‖₂ < c_length [m] (paper: 0.1 m).
         path: JSONL file; existing complete samples are loaded (resume). Its folder is created.
+        design: the design whose joint and muscle names the file's header holds (None: the default); a file
+            of another design is refused.
 
     Attributes:
         rejected: samples refused by `add` (non-finite or ‖Δl‖₂ ≥ C_length).
@@ -70,7 +71,14 @@ class TransitionStore:
         rejected_on_load: 1-based line numbers skipped on load (non-finite or ‖Δl‖₂ ≥ C_length).
     """
 
-    def __init__(self, c_length: float = 0.1, path: Path | None = None) -> None:
+    def __init__(self, c_length: float = 0.1, path: Path | None = None, design: Design | str | None = None) -> None:
+        self.design = get_design(design)
+        self._sizes = {
+            "theta": self.design.n_joints,
+            "theta_next": self.design.n_joints,
+            "delta_length": self.design.n_muscles,
+            "tension": self.design.n_muscles,
+        }
         try:
             c_length = float(c_length)
         except (TypeError, ValueError) as exc:
@@ -80,7 +88,7 @@ class TransitionStore:
         self.c_length = c_length
         self.path = None if path is None else Path(path)
         self._n = 0
-        self._arrays = {k: np.empty((16, n)) for k, n in _SIZES.items()}
+        self._arrays = {k: np.empty((16, n)) for k, n in self._sizes.items()}
         self.rejected = 0
         self.dropped_lines = 0
         self.corrupt_lines: list[int] = []
@@ -102,9 +110,9 @@ class TransitionStore:
                 a = np.asarray(v, dtype=float)
             except (TypeError, ValueError) as exc:
                 raise StoreError(f"{k} must be numeric [{_UNITS[k]}], got {v!r}") from exc
-            if a.size != _SIZES[k]:
-                raise StoreError(f"{k} must hold {_SIZES[k]} values [{_UNITS[k]}], got shape {a.shape}")
-            row[k] = a.reshape(_SIZES[k])
+            if a.size != self._sizes[k]:
+                raise StoreError(f"{k} must hold {self._sizes[k]} values [{_UNITS[k]}], got shape {a.shape}")
+            row[k] = a.reshape(self._sizes[k])
         return row
 
     def _acceptable(self, row: dict[str, np.ndarray]) -> bool:
@@ -172,7 +180,7 @@ class TransitionStore:
             raise StoreError(f"cannot open the transition store {self.path}: {exc}") from exc
         if not data.strip():
             try:
-                self.path.write_text(json.dumps(_header()) + "\n", encoding="utf-8")
+                self.path.write_text(json.dumps(_header(self.design)) + "\n", encoding="utf-8")
             except OSError as exc:
                 raise StoreError(f"cannot create the transition store {self.path}: {exc}") from exc
             return
@@ -227,7 +235,8 @@ class TransitionStore:
                 f"{self.path}: store schema version {header.get(_HEADER_KEY)!r} is not supported "
                 f"(expected {SCHEMA_VERSION})"
             )
-        for key, want in (("joint_names", list(JOINT_NAMES)), ("muscle_names", list(MUSCLE_NAMES))):
+        d = self.design
+        for key, want in (("joint_names", list(d.joint_names)), ("muscle_names", list(d.muscle_names))):
             if header.get(key) != want:
                 raise StoreError(f"{self.path}: header {key} is {header.get(key)!r}, expected {want!r}")
 

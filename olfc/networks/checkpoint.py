@@ -1,8 +1,9 @@
 """Checkpoints: a torch state dict (`NAME.pt`) beside JSON metadata (`NAME.json`).
 
-The metadata holds the format version, the network kind and sizes, the joint and muscle names and
-the input/output scaling, so loading can check that a file belongs to this body and this network
-before any number is used. Every problem is a `CheckpointError` naming the file and what is wrong.
+The metadata holds the format version, the network kind and sizes, the design's name and its joint
+and muscle names, and the input/output scaling, so loading can check that a file belongs to this
+design and this network before any number is used (a network trained for one design refuses to load
+on another). Every problem is a `CheckpointError` naming the file and what is wrong.
 
 Both files are written atomically (a temporary file in the same folder, then a rename), the `.pt`
 first: a checkpoint interrupted while saving is either the old one, or a `.pt` without its `.json`,
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from olfc.body import JOINT_NAMES, MUSCLE_NAMES
+from olfc.design import Design, get_design
 from olfc.errors import OlfcError
 from olfc.networks.mlp import ScaledMLP
 
@@ -77,17 +78,22 @@ def load_cached(path: Path, load: Callable[[Path], object]):
         return None
 
 
-def save_network(model: ScaledMLP, path: Path, kind: str, extra: dict | None = None) -> Path:
-    """Write `path` (.pt) and its metadata (.json); returns the .pt path."""
+def save_network(
+    model: ScaledMLP, path: Path, kind: str, extra: dict | None = None, design: Design | str | None = None
+) -> Path:
+    """Write `path` (.pt) and its metadata (.json) for a network of `design` (None: the default); returns the .pt
+    path."""
     path = Path(path).with_suffix(".pt")
+    design = get_design(design)
     meta = {
         "format_version": FORMAT_VERSION,
         "kind": kind,
         "n_in": model.n_in,
         "n_out": model.n_out,
         "hidden": list(model.hidden),
-        "joint_names": list(JOINT_NAMES),
-        "muscle_names": list(MUSCLE_NAMES),
+        "design": design.name,
+        "joint_names": list(design.joint_names),
+        "muscle_names": list(design.muscle_names),
         "scaling": {k: getattr(model, k).tolist() for k in ("in_mean", "in_std", "out_mean", "out_std")},
         "extra": extra or {},
     }
@@ -96,8 +102,9 @@ def save_network(model: ScaledMLP, path: Path, kind: str, extra: dict | None = N
     return path
 
 
-def load_network(path: Path, kind: str) -> tuple[ScaledMLP, dict]:
-    """Load and validate a checkpoint of network `kind`; returns (model, metadata)."""
+def load_network(path: Path, kind: str, design: Design | str | None = None) -> tuple[ScaledMLP, dict]:
+    """Load and validate a checkpoint of network `kind` for `design` (None: the default); returns (model,
+    metadata)."""
     path = Path(path).with_suffix(".pt")
     meta_path = path.with_suffix(".json")
     for p in (path, meta_path):
@@ -111,12 +118,9 @@ def load_network(path: Path, kind: str) -> tuple[ScaledMLP, dict]:
         raise CheckpointError(f"checkpoint metadata {meta_path} is not valid JSON: {exc}") from exc
     if not isinstance(meta, dict):
         raise CheckpointError(f"checkpoint metadata {meta_path} must be a JSON object")
-    expected = {
-        "format_version": FORMAT_VERSION,
-        "kind": kind,
-        "joint_names": list(JOINT_NAMES),
-        "muscle_names": list(MUSCLE_NAMES),
-    }
+    design = get_design(design)
+    _check_design(meta_path, meta, design)
+    expected = {"format_version": FORMAT_VERSION, "kind": kind}
     for key, want in expected.items():
         if meta.get(key) != want:
             raise CheckpointError(f"checkpoint {meta_path}: field {key!r} is {meta.get(key)!r}, expected {want!r}")
@@ -144,6 +148,24 @@ def load_network(path: Path, kind: str) -> tuple[ScaledMLP, dict]:
         raise CheckpointError(f"checkpoint {path}: scaling std must be > 0")
     _check_scaling(meta_path, meta.get("scaling"), model)
     return model, meta
+
+
+def _check_design(meta_path: Path, meta: dict, design: Design) -> None:
+    """One-line `CheckpointError` when the checkpoint was trained for another design (its name, or its joint and
+    muscle names when the file predates the design field)."""
+    joints, muscles = meta.get("joint_names"), meta.get("muscle_names")
+    name = meta.get("design", design.name)
+    if name == design.name and joints == list(design.joint_names) and muscles == list(design.muscle_names):
+        return
+    if name == design.name:
+        key = "joint_names" if joints != list(design.joint_names) else "muscle_names"
+        raise CheckpointError(f"checkpoint {meta_path}: field {key!r} does not match design {design.sizes()}")
+    n_j = len(joints) if isinstance(joints, list) else "?"
+    n_m = len(muscles) if isinstance(muscles, list) else "?"
+    raise CheckpointError(
+        f"checkpoint {meta_path} was trained for design {name!r} ({n_j} joints, {n_m} muscles), "
+        f"not for {design.sizes()}"
+    )
 
 
 def _check_scaling(meta_path: Path, scaling, model: ScaledMLP) -> None:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from olfc.body import JOINT_LIMITS_DEG
+from olfc.design import Design, get_design
 from olfc.errors import InvalidInputError, OlfcError
 from olfc.geometric import GeometricModel
 from olfc.networks.checkpoint import load_cached, load_network, save_network
@@ -66,25 +66,34 @@ class JMMConfig:
 
 
 class JointMuscleMap:
-    """h(θ, f) → l as a `ScaledMLP` (15 → hidden → 10)."""
+    """h(θ, f) → l as a `ScaledMLP` (J + M → hidden → M; 15 → 10 for the default design)."""
 
-    def __init__(self, model: ScaledMLP) -> None:
-        if (model.n_in, model.n_out) != (15, 10):
-            raise OlfcError(f"a JMM network maps 15 -> 10, got {model.n_in} -> {model.n_out}")
+    def __init__(self, model: ScaledMLP, design: Design | str | None = None) -> None:
+        self.design = get_design(design)
+        self.n_joints, self.n_muscles = self.design.n_joints, self.design.n_muscles
+        n_in, n_out = self.n_joints + self.n_muscles, self.n_muscles
+        if (model.n_in, model.n_out) != (n_in, n_out):
+            raise OlfcError(
+                f"a JMM network of design {self.design.sizes()} maps {n_in} -> {n_out}, "
+                f"got {model.n_in} -> {model.n_out}"
+            )
         self.model = model
 
     def __repr__(self) -> str:
         return f"JointMuscleMap({self.model!r})"
 
     def lengths(self, theta: np.ndarray, tension: np.ndarray | float) -> np.ndarray:
-        """h(θ, f) [m]: θ (…, 5) [rad], f (…, 10) or scalar [N] → (…, 10)."""
+        """h(θ, f) [m]: θ (…, J) [rad], f (…, M) or scalar [N] → (…, M)."""
+        nj, nm = self.n_joints, self.n_muscles
         try:
             theta = np.asarray(theta, dtype=float)
-            if theta.ndim == 0 or theta.shape[-1] != 5:
-                raise ValueError(f"θ must have shape (…, 5), got {theta.shape}")
-            f = np.broadcast_to(np.asarray(tension, dtype=float), (*theta.shape[:-1], 10))
+            if theta.ndim == 0 or theta.shape[-1] != nj:
+                raise ValueError(f"θ must have shape (…, {nj}), got {theta.shape}")
+            f = np.broadcast_to(np.asarray(tension, dtype=float), (*theta.shape[:-1], nm))
         except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"JMM input: θ (…, 5) [rad] and f (…, 10) or scalar [N] expected: {exc}") from exc
+            raise InvalidInputError(
+                f"JMM input: θ (…, {nj}) [rad] and f (…, {nm}) or scalar [N] expected: {exc}"
+            ) from exc
         if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(f))):
             raise InvalidInputError("JMM input θ or f holds NaN/inf")
         x = torch.as_tensor(np.concatenate([theta, f], axis=-1), dtype=torch.float32)
@@ -115,22 +124,23 @@ class JointMuscleMap:
         if cache_dir is not None:
             tag = f"{config.hidden}-{config.tension_range_N}-{config.zero_tension_N}-{config.margin_deg}-"
             tag += f"{config.geometric_samples}-{config.geometric_epochs}-{config.lr}-{config.batch_size}-{seed}-"
-            tag += _stable_hash(geo.design.read_text())  # a changed design invalidates the cache
+            tag += _stable_hash(geo.design.mjcf.read_text())  # a changed design invalidates the cache
             tag += f"-threads{torch.get_num_threads()}"  # fits with other thread counts differ in the last bits
             cache = Path(cache_dir) / f"jmm_geometric_{_stable_hash(tag)}.pt"
-            jmm = load_cached(cache, cls.load)
+            jmm = load_cached(cache, lambda p: cls.load(p, geo.design))
             if jmm is not None:
                 jmm._add_offset(geo.offset)
                 return jmm
         theta, f, length = geometric_dataset(geo, config, wire, config.geometric_samples, seed)
         length = length - geo.offset
         x = np.concatenate([theta, f], axis=1)
-        model = ScaledMLP(15, 10, config.hidden)
+        n_in, n_out = geo.n_joints + geo.n_muscles, geo.n_muscles
+        model = ScaledMLP(n_in, n_out, config.hidden)
         model.set_scaling(x, length)
         torch.manual_seed(seed)
         model = ScaledMLP(
-            15,
-            10,
+            n_in,
+            n_out,
             config.hidden,
             model.in_mean.numpy(),
             model.in_std.numpy(),
@@ -148,7 +158,7 @@ class JointMuscleMap:
             progress,
             "JMM geometric pretraining",
         )
-        jmm = cls(model)
+        jmm = cls(model, geo.design)
         if cache is not None:
             jmm.save(cache, {"note": "design lengths, no zero-posture offset", "tag": tag})
         jmm._add_offset(geo.offset)
@@ -167,7 +177,7 @@ class JointMuscleMap:
         seed: int = 0,
         progress: bool = False,
     ) -> float:
-        """Train on samples measured at rest: θ (N, 5), f (N, 10), motor lengths (N, 10)."""
+        """Train on samples measured at rest: θ (N, J), f (N, M), motor lengths (N, M)."""
         x = np.concatenate([theta, tension], axis=1)
         return fit(
             self.model,
@@ -182,22 +192,23 @@ class JointMuscleMap:
         )
 
     def save(self, path: Path, extra: dict | None = None) -> Path:
-        return save_network(self.model, path, _KIND, extra)
+        return save_network(self.model, path, _KIND, extra, self.design)
 
     @classmethod
-    def load(cls, path: Path) -> JointMuscleMap:
-        model, _ = load_network(path, _KIND)
-        return cls(model)
+    def load(cls, path: Path, design: Design | str | None = None) -> JointMuscleMap:
+        """A saved JMM of `design` (None: the default); `CheckpointError` if it belongs to another design."""
+        model, _ = load_network(path, _KIND, design)
+        return cls(model, design)
 
 
 def geometric_dataset(
     geo: GeometricModel, config: JMMConfig, wire: WireLaw, n: int, seed: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(θ (n, 5) [rad], f (n, 10) [N], l (n, 10) [m]) from the geometric model."""
+    """(θ (n, J) [rad], f (n, M) [N], l (n, M) [m]) from the geometric model."""
     rng = np.random.default_rng(seed)
-    lim = np.deg2rad(JOINT_LIMITS_DEG + np.array([config.margin_deg, -config.margin_deg]))
-    theta = rng.uniform(lim[:, 0], lim[:, 1], size=(n, 5))
-    f = rng.uniform(*config.tension_range_N, size=(n, 10))
+    lim = np.deg2rad(geo.design.joint_limits_deg + np.array([config.margin_deg, -config.margin_deg]))
+    theta = rng.uniform(lim[:, 0], lim[:, 1], size=(n, geo.n_joints))
+    f = rng.uniform(*config.tension_range_N, size=(n, geo.n_muscles))
     length = geo.motor_lengths(theta) + wire.elongation(config.zero_tension_N) - wire.elongation(f)
     return theta, f, length
 

@@ -7,7 +7,8 @@ goes. Type B variants (beyond the paper) add a context input — the tensions f 
 shows in them) or the taut/slack mask from f — or predict the change θ' − θ instead of θ'.
 
 Networks are `ScaledMLP`s (paper: 5 layers in, 40, 20, 20, out, Sigmoid) in SI units: θ [rad],
-Δl [m], f [N].
+Δl [m], f [N]. Their sizes come from the design they belong to (J joints, M muscles): Type A maps
+2J → M, Type B J + M (+ M context) → J; a checkpoint stores the design and loads on it only.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from olfc.design import Design, get_design
 from olfc.errors import OlfcError
 from olfc.networks.checkpoint import CheckpointError, load_network, save_network
 from olfc.networks.mlp import ScaledMLP
@@ -32,7 +34,7 @@ _SLACK_N = 1.0  # a muscle below this tension counts as slack [N]
 
 @dataclass(frozen=True)
 class TransitionBatch:
-    """Transitions as arrays: θ (N, 5) [rad], θ' (N, 5) [rad], Δl (N, 10) [m], f (N, 10) [N]."""
+    """Transitions as arrays: θ (N, J) [rad], θ' (N, J) [rad], Δl (N, M) [m], f (N, M) [N]."""
 
     theta: np.ndarray
     theta_next: np.ndarray
@@ -56,11 +58,13 @@ class TransitionBatch:
 
 
 class TransitionNetwork(ABC):
-    """A network learning transitions; subclasses define inputs and targets."""
+    """A network learning transitions for one design; subclasses define inputs and targets."""
 
     kind: str
 
-    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3) -> None:
+    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3, design: Design | str | None = None) -> None:
+        self.design = get_design(design)
+        self.n_joints, self.n_muscles = self.design.n_joints, self.design.n_muscles
         self.mlp = mlp
         self.lr = lr
         self.optimizer = torch.optim.Adam(self.mlp.parameters(), lr=lr)
@@ -107,20 +111,30 @@ class TransitionNetwork(ABC):
         return loss_value
 
     def save(self, path: Path, extra: dict | None = None) -> Path:
-        return save_network(self.mlp, path, self.kind, {**self.describe(), **(extra or {})})
+        return save_network(self.mlp, path, self.kind, {**self.describe(), **(extra or {})}, self.design)
 
     def describe(self) -> dict:
         return {}
 
 
 class TypeANetwork(TransitionNetwork):
-    """Type A: Δl = h_A(θ_cur, θ_ref), 10 → 10."""
+    """Type A: Δl = h_A(θ_cur, θ_ref), 2J → M (10 → 10 for the default design)."""
 
     kind = "A"
 
+    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3, design: Design | str | None = None) -> None:
+        super().__init__(mlp, lr, design)
+        n_in, n_out = 2 * self.n_joints, self.n_muscles
+        if (mlp.n_in, mlp.n_out) != (n_in, n_out):
+            raise OlfcError(
+                f"a Type A network of design {self.design.sizes()} needs {n_in} inputs and {n_out} outputs, "
+                f"the MLP has {mlp.n_in} and {mlp.n_out}"
+            )
+
     @classmethod
-    def create(cls, hidden=(40, 20, 20), lr: float = 3e-3) -> TypeANetwork:
-        return cls(ScaledMLP(10, 10, hidden), lr)
+    def create(cls, hidden=(40, 20, 20), lr: float = 3e-3, design: Design | str | None = None) -> TypeANetwork:
+        d = get_design(design)
+        return cls(ScaledMLP(2 * d.n_joints, d.n_muscles, hidden), lr, d)
 
     def inputs_targets(self, batch):
         return np.concatenate([batch.theta, batch.theta_next], axis=1), batch.delta_length
@@ -129,13 +143,14 @@ class TypeANetwork(TransitionNetwork):
         return TransitionBatch(batch.theta, batch.theta_next, output, batch.tension)
 
     def delta_length(self, theta_cur: np.ndarray, theta_ref: np.ndarray) -> np.ndarray:
-        """Δl [m], (10,)."""
-        b = TransitionBatch(theta_cur[None], theta_ref[None], np.zeros((1, 10)), np.zeros((1, 10)))
+        """Δl [m], (M,)."""
+        zero = np.zeros((1, self.n_muscles))
+        b = TransitionBatch(theta_cur[None], theta_ref[None], zero, zero)
         return self.predict_batch(b)[0]
 
 
 class TypeBNetwork(TransitionNetwork):
-    """Type B: θ' = h_B(θ_cur, [context,] Δl), (15 | 25) → 5.
+    """Type B: θ' = h_B(θ_cur, [context,] Δl), (J + M | J + 2M) → J ((15 | 25) → 5 for the default design).
 
     Args:
         context: "none" (the paper), "tension" (f as input) or "slack" (taut/slack mask from f).
@@ -144,23 +159,42 @@ class TypeBNetwork(TransitionNetwork):
 
     kind = "B"
 
-    def __init__(self, mlp: ScaledMLP, lr: float = 3e-3, context: str = "none", residual: bool = False) -> None:
+    def __init__(
+        self,
+        mlp: ScaledMLP,
+        lr: float = 3e-3,
+        context: str = "none",
+        residual: bool = False,
+        design: Design | str | None = None,
+    ) -> None:
         if context not in CONTEXTS:
             raise OlfcError(f"Type B context must be one of {CONTEXTS}, got {context!r}")
-        n_in = 15 + (10 if context != "none" else 0)
-        if (mlp.n_in, mlp.n_out) != (n_in, 5):
+        super().__init__(mlp, lr, design)
+        n_in = self.type_b_inputs(self.design, context)
+        if (mlp.n_in, mlp.n_out) != (n_in, self.n_joints):
             raise OlfcError(
-                f"a Type B network with context {context!r} needs {n_in} inputs and 5 outputs, "
-                f"the MLP has {mlp.n_in} and {mlp.n_out}"
+                f"a Type B network of design {self.design.sizes()} with context {context!r} needs {n_in} inputs "
+                f"and {self.n_joints} outputs, the MLP has {mlp.n_in} and {mlp.n_out}"
             )
-        super().__init__(mlp, lr)
         self.context = context
         self.residual = residual
 
+    @staticmethod
+    def type_b_inputs(design: Design, context: str) -> int:
+        """Input width: θ (J), Δl (M) and the context (M, or none)."""
+        return design.n_joints + design.n_muscles * (1 if context == "none" else 2)
+
     @classmethod
-    def create(cls, hidden=(40, 20, 20), lr: float = 3e-3, context: str = "none", residual: bool = False):
-        n_in = 15 + (10 if context != "none" else 0)
-        return cls(ScaledMLP(n_in, 5, hidden), lr, context, residual)
+    def create(
+        cls,
+        hidden=(40, 20, 20),
+        lr: float = 3e-3,
+        context: str = "none",
+        residual: bool = False,
+        design: Design | str | None = None,
+    ):
+        d = get_design(design)
+        return cls(ScaledMLP(cls.type_b_inputs(d, context), d.n_joints, hidden), lr, context, residual, d)
 
     def describe(self) -> dict:
         return {"context": self.context, "residual": self.residual}
@@ -182,34 +216,36 @@ class TypeBNetwork(TransitionNetwork):
         return TransitionBatch(batch.theta, theta_next, batch.delta_length, batch.tension)
 
     def predict_theta(self, theta_cur: torch.Tensor, context: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
-        """Differentiable θ' for a batch of Δl (K, 10) [m] at one θ_cur (5,), context (c,)."""
+        """Differentiable θ' for a batch of Δl (K, M) [m] at one θ_cur (J,), context (c,)."""
         k = delta.shape[0]
-        x = torch.cat([theta_cur.expand(k, 5), context.expand(k, context.shape[-1]), delta], dim=1)
+        x = torch.cat([theta_cur.expand(k, self.n_joints), context.expand(k, context.shape[-1]), delta], dim=1)
         out = self.mlp(x)
         return theta_cur + out if self.residual else out
 
 
-def network_from_kind(kind: str, meta_extra: dict, mlp: ScaledMLP, lr: float) -> TransitionNetwork:
-    """Rebuild a network of `kind` ("A" | "B") from a loaded MLP and its checkpoint extras."""
+def network_from_kind(
+    kind: str, meta_extra: dict, mlp: ScaledMLP, lr: float, design: Design | str | None = None
+) -> TransitionNetwork:
+    """Rebuild a network of `kind` ("A" | "B") of `design` from a loaded MLP and its checkpoint extras."""
     if not isinstance(meta_extra, dict):
         raise OlfcError(f"network extras must be a dict, got {meta_extra!r}")
     if kind == "A":
-        if (mlp.n_in, mlp.n_out) != (10, 10):
-            raise OlfcError(f"a Type A network needs 10 inputs and 10 outputs, the MLP has {mlp.n_in} and {mlp.n_out}")
-        return TypeANetwork(mlp, lr)
+        return TypeANetwork(mlp, lr, design)
     if kind == "B":
         residual = meta_extra.get("residual", False)
         if not isinstance(residual, bool):
             raise OlfcError(f"Type B 'residual' must be true or false, got {residual!r}")
-        return TypeBNetwork(mlp, lr, meta_extra.get("context", "none"), residual)
+        return TypeBNetwork(mlp, lr, meta_extra.get("context", "none"), residual, design)
     raise OlfcError(f"unknown transition network kind {kind!r}; choose 'A' or 'B'")
 
 
-def load_transition_network(path: Path, kind: str, lr: float = 3e-3) -> TransitionNetwork:
-    """Load a checkpoint saved by `TransitionNetwork.save` (validated, see `load_network`)."""
-    mlp, meta = load_network(path, kind)
+def load_transition_network(
+    path: Path, kind: str, lr: float = 3e-3, design: Design | str | None = None
+) -> TransitionNetwork:
+    """Load a checkpoint saved by `TransitionNetwork.save` for `design` (validated, see `load_network`)."""
+    mlp, meta = load_network(path, kind, design)
     try:
-        return network_from_kind(kind, meta["extra"], mlp, lr)
+        return network_from_kind(kind, meta["extra"], mlp, lr, design)
     except CheckpointError:
         raise
     except OlfcError as exc:

@@ -22,9 +22,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, MUSCLE_NAMES, BodyState
-from olfc.design import DESIGN_MJCF
-from olfc.errors import ConfigError, InvalidCommandError, TensionLimitError
+from olfc.body import BodyState
+from olfc.design import DEFAULT_DESIGN, DESIGN_MJCF, Design, get_design
+from olfc.errors import ConfigError, InvalidCommandError, OlfcError, TensionLimitError
 from olfc.sim.muscle import WireLaw
 
 __all__ = ["DESIGN_MJCF", "SimArmConfig", "SimulatedArm"]
@@ -32,10 +32,6 @@ __all__ = ["DESIGN_MJCF", "SimArmConfig", "SimulatedArm"]
 
 #: Longest accepted command ramp [s]; a longer duration is rejected (it would run for hours).
 MAX_COMMAND_DURATION_S = 600.0
-
-_HAND_BODY = "hand"
-_ELBOW_BODY = "elbow_pitch_link"
-_TORSO_ROOT = "base"
 
 
 @dataclass(frozen=True)
@@ -53,7 +49,7 @@ class SimArmConfig:
         slack_takeup: the muscle driver winds a slack wire until it carries `takeup_tension_N`
             (off by default: the paper's pure length control).
         takeup_tension_N: tension the slack take-up holds at least [N].
-    Joints (order S-r, S-p, S-y, E-p, E-y):
+    Joints (in the design's joint order; None: the design's values, filled in at construction):
         joint_friction_Nm: Coulomb friction torque [N·m] (the hysteresis source).
         joint_damping: viscous damping [N·m·s/rad].
         joint_armature: rotor inertia [kg·m²].
@@ -68,6 +64,9 @@ class SimArmConfig:
     Scenario:
         payload_kg: mass held in the hand [kg] (paper: 3.6).
         torso_bend_deg: torso bent forward about the torso y axis [deg] (paper: 45).
+    Design:
+        design: name of the design the true body is built from (`olfc.designs()`), or a path to its
+            `NAME.json`.
     """
 
     body_seed: int = 0
@@ -79,9 +78,9 @@ class SimArmConfig:
     slack_threshold_N: float = 1.0
     slack_takeup: bool = False
     takeup_tension_N: float = 5.0
-    joint_friction_Nm: tuple[float, ...] = (5.0, 5.0, 1.5, 2.0, 0.5)
-    joint_damping: tuple[float, ...] = (2.0, 2.0, 0.5, 1.0, 0.3)
-    joint_armature: tuple[float, ...] = (0.01, 0.01, 0.005, 0.005, 0.002)
+    joint_friction_Nm: tuple[float, ...] | None = None
+    joint_damping: tuple[float, ...] | None = None
+    joint_armature: tuple[float, ...] | None = None
     timestep_s: float = 0.002
     control_dt_s: float = 0.01
     settle_velocity_rad_s: float = 0.002
@@ -92,8 +91,17 @@ class SimArmConfig:
     tension_noise_N: float = 0.0
     payload_kg: float = 0.0
     torso_bend_deg: float = 0.0
+    design: str = DEFAULT_DESIGN
 
     def __post_init__(self) -> None:
+        try:
+            design = get_design(self.design)
+        except OlfcError as exc:
+            raise ConfigError(str(exc)) from exc
+        for name in ("joint_friction_Nm", "joint_damping", "joint_armature"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, getattr(design, name))
+        n_joints = design.n_joints
         if isinstance(self.body_seed, bool) or not isinstance(self.body_seed, (int, np.integer)) or self.body_seed < 0:
             raise ConfigError(f"body_seed must be an integer >= 0, got {self.body_seed!r}")
         if not isinstance(self.wire, WireLaw):
@@ -128,9 +136,9 @@ class SimArmConfig:
             try:
                 arr = np.asarray(values, dtype=float)
             except (TypeError, ValueError) as exc:
-                raise ConfigError(f"{name} must be {len(JOINT_NAMES)} numbers, got {values!r}") from exc
-            if arr.shape != (len(JOINT_NAMES),):
-                raise ConfigError(f"{name} needs {len(JOINT_NAMES)} values (one per joint), got {values!r}")
+                raise ConfigError(f"{name} must be {n_joints} numbers, got {values!r}") from exc
+            if arr.shape != (n_joints,):
+                raise ConfigError(f"{name} needs {n_joints} values (one per joint of {design.name!r}), got {values!r}")
             if not (np.all(np.isfinite(arr)) and np.all(arr >= 0)):
                 raise ConfigError(f"{name} must be finite and >= 0 for every joint, got {values!r}")
         if self.control_dt_s < self.timestep_s:
@@ -140,19 +148,25 @@ class SimArmConfig:
         """JSON-ready copy (for metrics.json)."""
         return dataclasses.asdict(self)
 
+    def get_design(self) -> Design:
+        """The `Design` named by `design`."""
+        return get_design(self.design)
+
 
 def build_true_model(
     config: SimArmConfig,
-    design: Path = DESIGN_MJCF,
+    design: Path | None = None,
     extend: Callable[[mujoco.MjSpec], None] | None = None,
 ) -> mujoco.MjModel:
-    """Compile the true body: the design with seeded errors, muscle law, friction and scenario.
+    """Compile the true body: the design `config.design` (its MJCF, or `design` if given) with seeded errors,
+    muscle law, friction and scenario.
 
     `extend(spec)` may add a scene around the arm (camera, desk, markers, massless attachments, light passive
     attachments such as the stamp's sprung face plate) before compiling; it must not change the arm's own joints,
     tendons or masses.
     """
-    spec = mujoco.MjSpec.from_file(str(design))
+    meta = config.get_design()
+    spec = mujoco.MjSpec.from_file(str(meta.mjcf if design is None else design))
     rng = np.random.default_rng(config.body_seed)
     spec.option.timestep = config.timestep_s
 
@@ -161,12 +175,12 @@ def build_true_model(
     for name in muscle_sites:
         site = spec.site(name)
         site.pos = np.asarray(site.pos) + rng.normal(0.0, config.site_error_mm * 1e-3, 3)
-    for body_name in (_ELBOW_BODY, _HAND_BODY):
+    for body_name in meta.link_bodies:
         body = spec.body(body_name)
         body.pos = np.asarray(body.pos) + np.array([0.0, 0.0, rng.normal(0.0, config.link_error_mm * 1e-3)])
 
     for joint, fr, dmp, arm in zip(
-        (spec.joint(n) for n in JOINT_NAMES),
+        (spec.joint(n) for n in meta.joint_names),
         config.joint_friction_Nm,
         config.joint_damping,
         config.joint_armature,
@@ -181,7 +195,7 @@ def build_true_model(
         tendon.springlength = [0.0, 1.0]  # dead band [0, l_motor]; l_motor is written each tick
 
     if config.payload_kg > 0:
-        hand = spec.body(_HAND_BODY)
+        hand = spec.body(meta.hand_body)
         payload = hand.add_body(name="payload", pos=[0.0, 0.0, -0.03])
         payload.add_geom(
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -193,7 +207,7 @@ def build_true_model(
         )
     if config.torso_bend_deg != 0:
         a = np.deg2rad(config.torso_bend_deg) / 2.0  # forward bend: rotate about +y
-        spec.body(_TORSO_ROOT).quat = [np.cos(a), 0.0, np.sin(a), 0.0]
+        spec.body(meta.torso_root).quat = [np.cos(a), 0.0, np.sin(a), 0.0]
     if extend is not None:
         extend(spec)
     return spec.compile()
@@ -213,9 +227,6 @@ class SimulatedArm:
         extend: optional scene builder `extend(spec)` (see `build_true_model`), e.g. the stamp scene.
     """
 
-    joint_names: tuple[str, ...] = JOINT_NAMES
-    muscle_names: tuple[str, ...] = MUSCLE_NAMES
-
     def __init__(
         self,
         config: SimArmConfig | None = None,
@@ -227,15 +238,18 @@ class SimulatedArm:
             raise ConfigError(f"config must be a SimArmConfig, got {self.config!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
             raise ConfigError(f"seed must be an integer >= 0 or None, got {seed!r}")
+        self.design = self.config.get_design()
+        self.joint_names: tuple[str, ...] = self.design.joint_names
+        self.muscle_names: tuple[str, ...] = self.design.muscle_names
         self.model = build_true_model(self.config, extend=extend)
         self.data = mujoco.MjData(self.model)
         self._seed = seed
         self._nstep = max(1, round(self.config.control_dt_s / self.config.timestep_s))
-        self._joint_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
-        self._joint_dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in JOINT_NAMES])
-        self._tendon_ids = np.array([self.model.tendon(n).id for n in MUSCLE_NAMES])
+        self._joint_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in self.joint_names])
+        self._joint_dof = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in self.joint_names])
+        self._tendon_ids = np.array([self.model.tendon(n).id for n in self.muscle_names])
         self._scratch = mujoco.MjData(self.model)
-        self._zero_lengths = self.path_lengths(np.zeros((1, 5)))[0] - self.config.wire.elongation(
+        self._zero_lengths = self.path_lengths(np.zeros((1, self.design.n_joints)))[0] - self.config.wire.elongation(
             self.config.zero_tension_N
         )
         self._length_range = self._reachable_length_range()
@@ -257,18 +271,18 @@ class SimulatedArm:
     # ----------------------------------------------------------------------------- interface
     @property
     def joint_limits(self) -> np.ndarray:
-        """Joint limits [rad], (5, 2)."""
-        return np.deg2rad(JOINT_LIMITS_DEG)
+        """Joint limits [rad], (n_joints, 2)."""
+        return self.design.joint_limits
 
     @property
     def length_range(self) -> np.ndarray:
-        """Reachable motor-side lengths [m], (10, 2)."""
+        """Reachable motor-side lengths [m], (n_muscles, 2)."""
         return self._length_range.copy()
 
     @property
     def tension_limit(self) -> np.ndarray:
-        """Hard tension limit per muscle [N], (10,)."""
-        return np.full(len(MUSCLE_NAMES), self.config.tension_limit_N)
+        """Hard tension limit per muscle [N], (n_muscles,)."""
+        return np.full(len(self.muscle_names), self.config.tension_limit_N)
 
     def zero_posture_lengths(self) -> np.ndarray:
         """Motor lengths [m] holding `zero_tension_N` in every muscle with the joints at θ = 0."""
@@ -355,11 +369,11 @@ class SimulatedArm:
         self.sim_seconds, self.wall_seconds = snapshot["clock"]
 
     def true_theta(self) -> np.ndarray:
-        """Joint angles of the simulation [rad], (5,), without sensor effects (ground truth)."""
+        """Joint angles of the simulation [rad], (n_joints,), without sensor effects (ground truth)."""
         return self.data.qpos[self._joint_qpos].copy()
 
     def true_tension(self) -> np.ndarray:
-        """Muscle tensions [N], (10,), without sensor noise: the wire law with the stiffness the physics uses
+        """Muscle tensions [N], (n_muscles,), without sensor noise: the wire law with the stiffness the physics uses
         (`model.tendon_stiffness`, `tendon_stiffnesspoly`), so a muscle whose stiffness is changed in the model
         (a fault) also reads differently."""
         x = np.maximum(self.data.ten_length[self._tendon_ids] - self._motor, 0.0)
@@ -368,12 +382,12 @@ class SimulatedArm:
         return k1 * x + k2 * x * x
 
     def path_lengths(self, theta: np.ndarray) -> np.ndarray:
-        """Muscle path lengths of the true body [m], (N, 10), at postures `theta` [rad], (N, 5).
+        """Muscle path lengths of the true body [m], (N, n_muscles), at postures `theta` [rad], (N, n_joints).
 
         Kinematic only (wraps included, no dynamics); for calibration, tests and metrics.
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
-        out = np.empty((theta.shape[0], len(MUSCLE_NAMES)))
+        out = np.empty((theta.shape[0], len(self.muscle_names)))
         d = self._scratch
         for i, q in enumerate(theta):
             d.qpos[self._joint_qpos] = q
@@ -382,7 +396,7 @@ class SimulatedArm:
         return out
 
     def moment_arms(self, theta: np.ndarray, step_rad: float = 1e-5) -> np.ndarray:
-        """True muscle Jacobian ∂l/∂θ [m/rad], (10, 5), at the posture `theta` [rad], (5,): central
+        """True muscle Jacobian ∂l/∂θ [m/rad], (n_muscles, n_joints), at the posture `theta` [rad], (n_joints,): central
         differences of `path_lengths` (ground truth, for metrics and tests)."""
         theta = np.asarray(theta, dtype=float)
         probes = [theta + step_rad * e for e in np.eye(len(theta))] + [theta - step_rad * e for e in np.eye(len(theta))]
@@ -396,11 +410,11 @@ class SimulatedArm:
             target = np.array(length_ref, dtype=float)
         except (TypeError, ValueError) as exc:
             raise InvalidCommandError(f"length_ref must be numeric, got {length_ref!r}") from exc
-        if target.shape != (len(MUSCLE_NAMES),):
-            raise InvalidCommandError(f"length_ref must have shape ({len(MUSCLE_NAMES)},) [m], got {target.shape}")
+        if target.shape != (len(self.muscle_names),):
+            raise InvalidCommandError(f"length_ref must have shape ({len(self.muscle_names)},) [m], got {target.shape}")
         bad = ~np.isfinite(target)
         if bad.any():
-            names = [MUSCLE_NAMES[i] for i in np.flatnonzero(bad)]
+            names = [self.muscle_names[i] for i in np.flatnonzero(bad)]
             raise InvalidCommandError(f"length_ref is NaN/inf for muscles {names}")
         numeric = isinstance(duration, (int, float, np.number)) and not isinstance(duration, bool)
         if not (numeric and 0 < duration <= MAX_COMMAND_DURATION_S):
@@ -412,7 +426,7 @@ class SimulatedArm:
         if out.any():
             i = int(np.flatnonzero(out)[0])
             raise InvalidCommandError(
-                f"length_ref for {MUSCLE_NAMES[i]!r} is {target[i] * 1e3:.1f} mm, outside the "
+                f"length_ref for {self.muscle_names[i]!r} is {target[i] * 1e3:.1f} mm, outside the "
                 f"reachable range [{lo[i] * 1e3:.1f}, {hi[i] * 1e3:.1f}] mm "
                 f"({int(out.sum())} muscle(s) out of range)"
             )
@@ -442,7 +456,7 @@ class SimulatedArm:
         if not over.any():
             return
         i = int(np.argmax(tension - self.config.tension_limit_N))
-        muscle, value = MUSCLE_NAMES[i], float(tension[i])
+        muscle, value = self.muscle_names[i], float(tension[i])
         held = self._relax_to(safe_motor)
         self._length_ref = np.where(held != safe_motor, held, safe_ref)
         raise TensionLimitError(muscle, value, self.config.tension_limit_N, self.state())
@@ -489,16 +503,17 @@ class SimulatedArm:
                 still = 0
 
     def _reachable_length_range(self) -> np.ndarray:
-        """Motor travel [m], (10, 2): from the path lengths over the joint range, with margins.
+        """Motor travel [m], (n_muscles, 2): from the path lengths over the joint range, with margins.
 
         Lower end: the shortest path minus the elongation at the tension limit (shorter would
         break the wire in any posture); upper end: the longest path plus 50 mm of slack.
         """
         rng = np.random.default_rng(12345)
         lim = self.joint_limits
-        samples = rng.uniform(lim[:, 0], lim[:, 1], size=(2000, 5))
-        corners = np.array(np.meshgrid(*lim)).reshape(5, -1).T
-        lengths = self.path_lengths(np.vstack([samples, corners, np.zeros((1, 5))]))
+        n = len(lim)
+        samples = rng.uniform(lim[:, 0], lim[:, 1], size=(2000, n))
+        corners = np.array(np.meshgrid(*lim)).reshape(n, -1).T
+        lengths = self.path_lengths(np.vstack([samples, corners, np.zeros((1, n))]))
         lo = lengths.min(axis=0) - self.config.wire.elongation(self.config.tension_limit_N)
         hi = lengths.max(axis=0) + 0.05
         return np.stack([lo, hi], axis=1)

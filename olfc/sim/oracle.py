@@ -40,6 +40,7 @@ class OracleController(FeedbackController):
         if n_rollouts < 1:
             raise ConfigError(f"n_rollouts must be >= 1, got {n_rollouts}")
         self.arm, self.geo, self.n_rollouts = arm, geo, n_rollouts
+        self.design = geo.design
         friction = np.asarray(arm.config.joint_friction_Nm, float)
         self._planner = BandEdgeController(
             LearnedStatics(geo, edge_prior_Nm=friction), BandEdgeConfig(budget_N=0.9 * arm.config.tension_limit_N)
@@ -60,7 +61,7 @@ class OracleController(FeedbackController):
         snap = self.arm.snapshot()
         planner = self._planner
         planner.observe_step(state, theta_ref)  # the real step that led here
-        best_dl, best_err = np.zeros(10), float(np.linalg.norm(theta_ref - theta))
+        best_dl, best_err = np.zeros(len(self.arm.muscle_names)), float(np.linalg.norm(theta_ref - theta))
         try:
             for i in range(self.n_rollouts):
                 dl = candidates[0] if i == 0 else planner.plan_step(state, theta_ref)

@@ -2,7 +2,11 @@
 
 import numpy as np
 
-from olfc.body import JOINT_LIMITS_DEG, JOINT_NAMES, MUSCLE_NAMES, BodyState
+from olfc.body import BodyState
+from olfc.design import get_design
+
+_DESIGN = get_design()
+JOINT_NAMES, MUSCLE_NAMES, JOINT_LIMITS_DEG = _DESIGN.joint_names, _DESIGN.muscle_names, _DESIGN.joint_limits_deg
 
 
 class LinearFakeBody:

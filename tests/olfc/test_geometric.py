@@ -1,9 +1,10 @@
 import mujoco
 import numpy as np
 
-from olfc.body import JOINT_LIMITS_DEG
-from olfc.design import DESIGN_MJCF
+from olfc.design import DESIGN_MJCF, get_design
 from olfc.geometric import GeometricModel, muscle_routes
+
+JOINT_LIMITS_DEG = get_design().joint_limits_deg
 
 
 def _random_postures(rng, n):

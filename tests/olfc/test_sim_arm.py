@@ -3,9 +3,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from olfc.body import MUSCLE_NAMES, BodyState, MusculoskeletalBody
+from olfc.body import BodyState, MusculoskeletalBody
+from olfc.design import get_design
 from olfc.errors import InvalidCommandError, TensionLimitError
 from olfc.sim import SimArmConfig, SimulatedArm, scenario_config
+
+MUSCLE_NAMES = get_design().muscle_names
 
 THETA_0 = np.deg2rad([30, -30, 30, -60, 30])
 

@@ -11,8 +11,10 @@ import warnings
 import numpy as np
 import pytest
 
-from olfc.body import JOINT_NAMES, MUSCLE_NAMES
+from olfc.design import get_design
 from olfc.learning.store import SCHEMA_VERSION, StoreError, StoreWarning, TransitionStore
+
+JOINT_NAMES, MUSCLE_NAMES = get_design().joint_names, get_design().muscle_names
 
 
 def _sample(rng, scale=0.01):
@@ -154,6 +156,7 @@ _WRITER = """
 import sys
 import numpy as np
 from olfc.learning.store import TransitionStore
+
 store = TransitionStore(0.1, sys.argv[1])
 rng = np.random.default_rng(int(sys.argv[2]))
 while True:

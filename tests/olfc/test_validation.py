@@ -75,6 +75,9 @@ def test_geometric_model_rejects_nan_wrong_shapes_and_a_missing_design(geo, tmp_
     with pytest.raises(OlfcError, match=r"design MJCF .*missing.xml does not exist"):
         GeometricModel(tmp_path / "missing.xml")
     (tmp_path / "bad.xml").write_text("<mujoco><worldbody>")
+    with pytest.raises(OlfcError, match=r"no metadata file bad\.json"):
+        GeometricModel(tmp_path / "bad.xml")
+    (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(OlfcError, match="cannot be loaded"):
         GeometricModel(tmp_path / "bad.xml")
 
