@@ -262,8 +262,9 @@ class SimulatedArm:
 
     def __repr__(self) -> str:
         c = self.config
+        design = "" if c.design == DEFAULT_DESIGN else f"design={c.design!r}, "
         return (
-            f"SimulatedArm(body_seed={c.body_seed}, payload_kg={c.payload_kg}, "
+            f"SimulatedArm({design}body_seed={c.body_seed}, payload_kg={c.payload_kg}, "
             f"torso_bend_deg={c.torso_bend_deg}, joint_sensors={c.joint_sensors}, "
             f"slack_takeup={c.slack_takeup})"
         )
