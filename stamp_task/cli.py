@@ -192,7 +192,7 @@ def run_estimation(
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     if errs.size:
         axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
-        axes[1].boxplot([errs[:, j] for j in range(5)])
+        axes[1].boxplot([errs[:, j] for j in range(errs.shape[1])])
         axes[1].set_xticks(range(1, get_design().n_joints + 1), list(get_design().joint_names))
     axes[0].set(xlabel="joint error [deg]", ylabel="count", title=f"valid frames: {len(valid)}/{len(done)}")
     axes[1].set(ylabel="|θ_est − θ_true| [deg]", title="per-joint error (valid frames)")

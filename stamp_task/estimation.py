@@ -57,7 +57,7 @@ def theta_from_lengths(
     for _ in range(iterations):
         r = weight * (geo.motor_lengths(theta) - target)
         J = weight[:, None] * geo.jacobian(theta)
-        step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(5), J.T @ r)
+        step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(J.shape[1]), J.T @ r)
         theta = np.clip(theta - step, limits[:, 0], limits[:, 1])
         if np.linalg.norm(step) < 1e-7:
             break

@@ -179,7 +179,7 @@ class StampIK:
             it = 0
             for it in range(1, self.max_iterations + 1):  # noqa: B007
                 e, Jac, _, _ = self._residual(q, x_target, axis)
-                dq = -Jac.T @ np.linalg.solve(Jac @ Jac.T + self.damping**2 * np.eye(5), e)
+                dq = -Jac.T @ np.linalg.solve(Jac @ Jac.T + self.damping**2 * np.eye(len(e)), e)
                 q_new = np.clip(q + dq, lo, hi)
                 step = float(np.linalg.norm(q_new - q))
                 q = q_new

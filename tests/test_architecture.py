@@ -199,3 +199,72 @@ def test_the_applications_use_the_experiments_only_through_the_harness():
         used = {e.split(" -> ")[1] for e in _imports_from(GRAPH, app, "olfc.experiments")}
         assert used <= allowed, sorted(used - allowed)
     assert "olfc.experiments.harness" in GRAPH["stamp_task.sim_calibration"]
+
+
+#: Where a design's sizes may be written down: the design layer and the simulator that builds it.
+_DESIGN_LAYER = ("olfc.design", "olfc.sim")
+#: Module constants of one design that no other module may use (sizes and names come from a `Design`).
+_ONE_ARM_NAMES = {"JOINT_NAMES", "MUSCLE_NAMES", "JOINT_LIMITS_DEG", "N_JOINTS", "N_MUSCLES"}
+#: The default design's sizes: 5 joints, 10 muscles, and the Type B / JMM widths 15 and 25 they make.
+_ONE_ARM_SIZES = {5, 10, 15, 25}
+#: Calls whose integer arguments are array sizes (shape constructors, ranges over joints or muscles).
+_SHAPE_CALLS = {"zeros", "ones", "full", "empty", "eye", "identity", "arange", "range", "broadcast_to", "ScaledMLP"}
+
+
+def _sizes_in(node: ast.AST) -> list[int]:
+    """Integer constants of the default design's sizes in `node` itself or in a tuple literal."""
+    items = node.elts if isinstance(node, ast.Tuple) else [node]
+    return [
+        n.value for n in items if isinstance(n, ast.Constant) and type(n.value) is int and n.value in _ONE_ARM_SIZES
+    ]
+
+
+def hard_coded_arm(path: Path) -> list[str]:
+    """Lines of `path` that name one design's constants or write its sizes into a shape: `np.zeros(10)`,
+    `size=(n, 5)`, `range(5)`, `.shape != (10,)`, `ScaledMLP(15, 10)`."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom) and {a.name for a in node.names} & _ONE_ARM_NAMES:
+            found.append(f"{path.name}:{node.lineno} imports {sorted({a.name for a in node.names} & _ONE_ARM_NAMES)}")
+        elif isinstance(node, ast.Name) and node.id in _ONE_ARM_NAMES:
+            found.append(f"{path.name}:{node.lineno} uses {node.id}")
+        elif isinstance(node, ast.Call):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", "")
+            args = [*node.args] if name in _SHAPE_CALLS else []
+            args += [k.value for k in node.keywords if k.arg in ("size", "shape")]
+            if any(_sizes_in(a) for a in args):
+                found.append(f"{path.name}:{node.lineno} {name}(...) with a size of the default design")
+        elif isinstance(node, ast.Compare) and any(
+            isinstance(c, ast.Tuple) and _sizes_in(c) for c in [node.left, *node.comparators]
+        ):
+            found.append(f"{path.name}:{node.lineno} compares a shape with a size of the default design")
+    return found
+
+
+def test_no_module_outside_the_design_layer_hard_codes_one_arm():
+    """Sizes and names come from the design: outside olfc.design and olfc.sim, no module of olfc or stamp_task
+    imports or uses JOINT_NAMES / MUSCLE_NAMES / JOINT_LIMITS_DEG, or writes 5 joints or 10 muscles
+    into a shape (the checker itself is tested on a sample below)."""
+    modules = {
+        n: p for n, p in project_modules().items() if not n.startswith((*_DESIGN_LAYER, "calibration"))
+    }  # calibration knows cameras only (its 5 is OpenCV's distortion vector)
+    assert "olfc.protocol" in modules and "olfc.networks.transition" in modules
+    found = [hit for p in modules.values() for hit in hard_coded_arm(p)]
+    assert found == [], "\n".join(found)
+
+
+def test_the_hard_coding_check_finds_what_it_looks_for(tmp_path):
+    """The checker flags each pattern it is meant to flag, and passes sizes read from a design."""
+    bad = tmp_path / "bad.py"
+    bad.write_text(
+        "from olfc.body import JOINT_NAMES\n"
+        "a = np.zeros(10)\n"
+        "b = rng.uniform(0, 1, size=(n, 5))\n"
+        "c = theta.shape != (5,)\n"
+        "d = ScaledMLP(15, 10, h)\n"
+        "for j in range(5): pass\n"
+    )
+    assert len(hard_coded_arm(bad)) == 6
+    good = tmp_path / "good.py"
+    good.write_text("a = np.zeros(design.n_muscles)\nb = rng.uniform(0, 1, size=(n, len(box)))\nc = round(x, 5)\n")
+    assert hard_coded_arm(good) == []

@@ -23,6 +23,9 @@ from olfc.networks.transition import TypeBNetwork
 
 __all__ = ["main", "update_times_ms"]
 
+#: Untimed updates before each timing (warm-up).
+_WARM_UP_CALLS = 10
+
 
 def _learner(n_store: int, seed: int = 0) -> OnlineLearner:
     """A learner on an untrained, scaled Type B network with `n_store` random samples in memory."""
@@ -51,7 +54,7 @@ def update_times_ms(sizes: list[int], calls: int = 200, rounds: int = 5, seed: i
     learners = {n: _learner(n, seed) for n in sizes}
     times: dict[int, list[float]] = {n: [] for n in sizes}
     for learner in learners.values():
-        for _ in range(10):  # warm-up
+        for _ in range(_WARM_UP_CALLS):
             learner.update()
     per_round = max(1, calls // rounds)
     for _ in range(rounds):
