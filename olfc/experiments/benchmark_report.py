@@ -2,7 +2,9 @@
 
 `python -m olfc.experiments.benchmark_report runs/benchmark/metrics.json --out docs/benchmark.md`
 (`make docs`) rewrites the page; `olfc-experiment benchmark` writes the same page as `benchmark.md`
-next to its metrics, and `olfc-experiment all` puts its summary table into `report.md`.
+next to its metrics, and `olfc-experiment all` puts its summary table into `report.md`. The page of
+the default design ends with one generated block per other shipped design (`design_summary`, kind
+`benchmark-summary` of `olfc.experiments.docs_tables`), read from `runs/benchmark_NAME/metrics.json`.
 """
 
 from __future__ import annotations
@@ -12,7 +14,9 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["goal_lines", "render_page", "summary_rows"]
+__all__ = ["design_summary", "goal_lines", "other_designs_section", "render_page", "summary_rows"]
+
+_DEFAULT_DESIGN = "left_arm"  # metrics written before the design option hold no `design`
 
 _TRIALS = (1, 2, 5, 10)
 
@@ -93,23 +97,76 @@ def goal_lines(m: dict) -> list[str]:
     return out
 
 
+def _design(m: dict) -> str:
+    return m["config"].get("design", _DEFAULT_DESIGN)
+
+
+def _command(m: dict, source: str) -> str:
+    design = _design(m)
+    flag = "" if design == _DEFAULT_DESIGN else f" --design {design}"
+    return f"olfc-experiment benchmark{flag} --out {Path(source).parent}"
+
+
+def design_summary(m: dict, source: str) -> list[str]:
+    """The goals and the summary table of one design's benchmark run (a generated block of the benchmark page)."""
+    c = m["config"]
+    return [
+        f"Design `{_design(m)}`, from `{source}` (`{_command(m, source)}`: body seeds {c['body_seeds']}, "
+        f"targets {c['targets'] or 'the design default'}, {c['learn_episodes']} learning episodes × 5 trials, "
+        f"{c['eval_starts']} evaluation starts × {c['trials']} trials); {len(m['setups'])} setups, runtime "
+        f"{m['runtime_s'] / 60:.1f} min.",
+        "",
+        *goal_lines(m),
+        "",
+        *summary_rows(m),
+    ]
+
+
+def other_designs_section() -> list[str]:
+    """A section with one generated block per shipped design other than the default (`make docs` fills them)."""
+    from olfc.design import designs
+
+    others = designs()[1:]
+    if not others:
+        return []
+    lines = [
+        "## Other designs",
+        "",
+        "The same benchmark on the other shipped designs ([designs](designs.md)), with each design's default "
+        "targets; `make docs` fills each block from its run.",
+        "",
+    ]
+    for name in others:
+        source = f"benchmark_{name}/metrics.json"
+        lines += [
+            f"<!-- generated: benchmark-summary {source} -->",
+            f"Not generated yet: run `olfc-experiment benchmark --design {name} --out runs/benchmark_{name}`, "
+            "then `make docs`.",
+            "<!-- generated: end -->",
+            "",
+        ]
+    return lines
+
+
 def render_page(
     m: dict, source: str = "runs/benchmark/metrics.json", title: str = "Benchmark: learned controllers against BFC"
 ) -> str:
     """The whole results page as Markdown."""
     c = m["config"]
     n_setups = len(m["setups"])
+    design = _design(m)
+    joints = "five joints" if design == _DEFAULT_DESIGN else f"joints of the `{design}` design"
     lines = [
         f"# {title} with plain commands",
         "",
         f"Generated from `{source}` by `python -m olfc.experiments.benchmark_report` (`make docs`); "
-        f"do not edit by hand. Command: `olfc-experiment benchmark --out {Path(source).parent}` "
+        f"do not edit by hand. Command: `{_command(m, source)}` "
         f"(body seeds {c['body_seeds']}, targets {c['targets'] or 'θ_0 and two drawn from the start box'}, "
         f"seed {c['seed']}, {c['learn_episodes']} learning episodes × 5 trials, {c['eval_starts']} evaluation "
         f"starts × {c['trials']} trials, dither {c['dither_deg']}°); {n_setups} setups, runtime "
         f"{m['runtime_s'] / 60:.1f} min.",
         "",
-        "Error = ‖θ_ref − θ‖₂ over the five joints after N_trial feedback commands, mean over the evaluation "
+        f"Error = ‖θ_ref − θ‖₂ over the {joints} after N_trial feedback commands, mean over the evaluation "
         "starts, then over the setups. N_trial = 0 is the geometric feed-forward move (the same for every "
         "controller). The oracle tries its commands on the simulated body before it sends them "
         f"({c['oracle_rollouts']} rollouts per step, {c['oracle_starts']} starts): perfect one-step foresight, "
@@ -130,6 +187,7 @@ def render_page(
         "",
         "The run also writes `benchmark.png` (one panel per setup) next to its `metrics.json`.",
         "",
+        *(other_designs_section() if _design(m) == _DEFAULT_DESIGN else []),
     ]
     return "\n".join(lines)
 
@@ -154,4 +212,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

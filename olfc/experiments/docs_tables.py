@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from olfc.experiments.benchmark_report import design_summary
 from olfc.experiments.results_tables import (
     bench_table,
     finding2_table,
@@ -73,6 +74,7 @@ KINDS: dict[str, Renderer] = {
     ),
     "bench": lambda paths, names: bench_table(_json(paths[0]), f"runs/{names[0]}"),
     "finding2": lambda paths, names: finding2_table([_json(p) for p in paths], tuple(f"runs/{n}" for n in names)),
+    "benchmark-summary": lambda paths, names: design_summary(_json(paths[0]), f"runs/{names[0]}"),
 }
 
 

@@ -163,3 +163,28 @@ def test_a_run_without_a_summary_still_exits_0(tmp_path, monkeypatch):
     config_cls, _, desc = cli.EXPERIMENTS["benchmark"]
     monkeypatch.setitem(cli.EXPERIMENTS, "benchmark", (config_cls, lambda config, out, progress=True: {}, desc))
     assert cli.main(["benchmark", "--out", str(tmp_path / "o"), "--cache-dir", str(tmp_path / "c")]) == 0
+
+
+def test_the_default_page_holds_a_generated_block_per_other_design(tmp_path):
+    """The default design's page ends with a `benchmark-summary` block per other design; `docs_tables` fills it
+    from that design's metrics (goals and summary table), and a page of another design names its `--design`."""
+    from olfc.experiments.benchmark_report import render_page
+    from olfc.experiments.docs_tables import regenerate
+    from olfc.experiments.report import to_jsonable
+
+    setups = _synthetic()
+    m = {
+        "setups": setups,
+        "summary": summary_table(setups, default_learned="X"),
+        "config": {**BenchmarkConfig().__dict__, "moonshot_episodes": 3},
+        "runtime_s": 60.0,
+    }
+    page = render_page(m)
+    assert "<!-- generated: benchmark-summary benchmark_planar_arm/metrics.json -->" in page
+    other = {**m, "config": {**m["config"], "design": "planar_arm"}}
+    (tmp_path / "benchmark_planar_arm").mkdir()
+    (tmp_path / "benchmark_planar_arm" / "metrics.json").write_text(json.dumps(to_jsonable(other)))
+    filled, notes = regenerate(page, tmp_path)
+    assert notes == [] and "Design `planar_arm`" in filled and "--design planar_arm" in filled
+    assert "| **X** (default learned) | 1/2 | 2/2 |" in filled.split("## Other designs")[1]
+    assert "## Other designs" not in render_page(other) and "--design planar_arm" in render_page(other)
