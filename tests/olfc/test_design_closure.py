@@ -21,3 +21,18 @@ def test_muscles_close_the_joints_around_the_working_range():
     assert _closed(geo.jacobian(np.deg2rad(THETA_0_DEG)))
     starts = draw_starts(np.random.default_rng(0), 100, START_RANGE_DEG)
     assert np.mean([_closed(geo.jacobian(q)) for q in starts]) >= 0.9
+
+
+def _closed_any(J: np.ndarray) -> bool:
+    """Closure for any size: full column rank and an all-positive tension vector with zero joint torque."""
+    m, n = J.shape
+    res = linprog(np.zeros(m), A_eq=J.T, b_eq=np.zeros(n), bounds=[(1, None)] * m)
+    return res.status == 0 and np.linalg.matrix_rank(J) == n
+
+
+def test_the_planar_arm_closes_both_joints_over_its_whole_range():
+    """The second design's six muscles close both joints on a 7 × 7 grid spanning the joint limits."""
+    geo = GeometricModel("planar_arm")
+    lim = geo.design.joint_limits
+    grid = np.array(np.meshgrid(*[np.linspace(lo, hi, 7) for lo, hi in lim])).reshape(2, -1).T
+    assert all(_closed_any(geo.jacobian(q)) for q in grid)
