@@ -46,7 +46,7 @@ class InvalidInputError(OlfcError, ValueError):
 
 
 class InvalidTargetError(ConfigError):
-    """A target posture θ_ref is not a finite (5,) vector inside the joint limits."""
+    """A target posture θ_ref is not a finite (n_joints,) vector inside the joint limits."""
 
 
 class BodyHealthError(OlfcError):

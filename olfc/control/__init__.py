@@ -1,4 +1,4 @@
-"""Feedback controllers: each answers `delta_length(state, theta_ref) -> Δl` [m], (10,)."""
+"""Feedback controllers: each answers `delta_length(state, theta_ref) -> Δl` [m], (n_muscles,)."""
 
 from olfc.control.base import FeedbackController
 from olfc.control.basic import BasicFeedback, GeometricFeedback

@@ -24,7 +24,7 @@ def loss_value(
     delta: torch.Tensor,
     alpha_per_mm: float = ALPHA_PAPER_PER_MM,
 ) -> torch.Tensor:
-    """Loss per row: θ_pred (K, 5), θ_ref (5,), Δl (K, 10) [m] → (K,).
+    """Loss per row: θ_pred (K, J), θ_ref (J,), Δl (K, M) [m] → (K,).
 
     L0 = ‖θ_pred − θ_ref‖₂; L1 = L0 + α‖Δl‖₂ (least length change); L2 = L0 + α‖min(Δl, 0)‖₂ (only
     contracting muscles are penalised).

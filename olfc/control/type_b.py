@@ -109,12 +109,12 @@ class TypeBController(FeedbackController):
         return PrefixedMLP(net.numpy_params(), prefix)
 
     def predict(self, theta: np.ndarray, tension: np.ndarray, dl: np.ndarray) -> np.ndarray:
-        """The network's θ' [rad] (5,) after Δl [m] (10,) from θ [rad] (NumPy fast path)."""
+        """The network's θ' [rad] (J,) after Δl [m] (M,) from θ [rad] (NumPy fast path)."""
         y, _ = self._network_at(theta, tension).forward(np.asarray(dl, float)[None])
         return theta + y[0] if self.network.residual else y[0]
 
     def solve(self, theta: np.ndarray, tension: np.ndarray, theta_ref: np.ndarray, dl_init: np.ndarray):
-        """Optimised Δl [m] (10,) and its loss, from `dl_init` (NumPy float64 fast path).
+        """Optimised Δl [m] (M,) and its loss, from `dl_init` (NumPy float64 fast path).
 
         Each round needs one backward pass at the current Δl and one batched forward pass over the N_batch
         candidates; the chosen candidate's activations are reused for the next round's gradient.
@@ -167,7 +167,7 @@ class TypeBController(FeedbackController):
         return np.zeros_like(dl)
 
     def loss_and_gradient_torch(self, theta, tension, theta_ref, dl):
-        """Reference: loss and ∂L/∂Δl [1/m] by torch autograd at one Δl (10,)."""
+        """Reference: loss and ∂L/∂Δl [1/m] by torch autograd at one Δl (M,)."""
         net = self.network
         th = torch.as_tensor(theta, dtype=torch.float64)
         ref = torch.as_tensor(theta_ref, dtype=torch.float64)

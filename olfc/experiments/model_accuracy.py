@@ -97,7 +97,7 @@ class _Probe:
             self.misses.append((change, float(np.rad2deg(np.linalg.norm(np.asarray(after.theta) - theta_pred)))))
             self.controller.pending = None
         theta, f = self.arm.true_theta(), np.asarray(after.tension, float)
-        g_true = self.arm.moment_arms(theta)  # (10, 5) [m/rad]
+        g_true = self.arm.moment_arms(theta)  # (n_muscles, n_joints) [m/rad]
         st = self.controller.statics
         design = -(st.jacobian(after.theta) - g_true).T @ f
         learned = -(st.corrected_jacobian(after.theta) - g_true).T @ f

@@ -130,7 +130,7 @@ class TransitionStore:
         self._n += 1
 
     def add(self, theta, theta_next, delta_length, tension) -> bool:
-        """Store one transition (θ, θ' [rad], (5,); Δl [m], f [N], (10,)).
+        """Store one transition (θ, θ' [rad], (J,); Δl [m], f [N], (M,)).
 
         Returns False (and counts it in `rejected`) when a value is NaN/inf or ‖Δl‖₂ ≥ C_length;
         raises `StoreError` for a wrong shape or a file that cannot be written.
