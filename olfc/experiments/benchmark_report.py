@@ -156,12 +156,13 @@ def render_page(
     n_setups = len(m["setups"])
     design = _design(m)
     joints = "five joints" if design == _DEFAULT_DESIGN else f"joints of the `{design}` design"
+    default_targets = "θ_0 and two drawn from the start box" if design == _DEFAULT_DESIGN else "the design's default"
     lines = [
         f"# {title} with plain commands",
         "",
         f"Generated from `{source}` by `python -m olfc.experiments.benchmark_report` (`make docs`); "
         f"do not edit by hand. Command: `{_command(m, source)}` "
-        f"(body seeds {c['body_seeds']}, targets {c['targets'] or 'θ_0 and two drawn from the start box'}, "
+        f"(body seeds {c['body_seeds']}, targets {c['targets'] or default_targets}, "
         f"seed {c['seed']}, {c['learn_episodes']} learning episodes × 5 trials, {c['eval_starts']} evaluation "
         f"starts × {c['trials']} trials, dither {c['dither_deg']}°); {n_setups} setups, runtime "
         f"{m['runtime_s'] / 60:.1f} min.",
