@@ -8,6 +8,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import dataclasses
+import logging
 import sys
 import time
 from dataclasses import dataclass
@@ -19,6 +20,8 @@ from tqdm import tqdm
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
+from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.observing.session import add_observe_options, observe_options
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 from olfc.variants import DEFAULT_LEARNED
@@ -26,6 +29,8 @@ from stamp_task.outcome import check_common as _check_common
 from stamp_task.outcome import failed as _failed
 from stamp_task.outcome import goal_missed
 from stamp_task.routine_options import add_routine_options, routine_overrides
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "EstimateConfig",
@@ -211,12 +216,14 @@ def estimate_main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    configure_logging(verbosity(args))
     try:
         cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
         _preflight(cfg, args.out, args.calibration)
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-estimate: error: {exc}", file=sys.stderr)
+        log.error("stamp-estimate: error: %s", exc)
         return EXIT_BAD_INPUT
     try:
         m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress)
@@ -224,7 +231,7 @@ def estimate_main(argv: list[str] | None = None) -> int:
         return _failed("stamp-estimate", args.out, exc)
     if m["commanded"] == 0 or m["valid_fraction"] == 0:
         reason = f"no valid frame in {m['commanded']} commanded postures (of {m['postures']})"
-        print(f"stamp-estimate: failed: {reason}", file=sys.stderr)
+        log.error("stamp-estimate: failed: %s", reason)
         write_status(args.out, "failed", reason)
         return EXIT_FAILED
     write_status(args.out, "done")
@@ -340,9 +347,11 @@ def run_task(
     viewer: bool = False,
     progress: bool = True,
     cache_dir: Path | None = Path("runs/cache"),
+    observe=None,
 ) -> dict:
     """The stamp task end to end: calibrate (if needed), targets, before run, learning, after run; writes
-    metrics.json, plots and annotated frames into `out_dir` and returns the metrics.
+    metrics.json, plots and annotated frames into `out_dir` and returns the metrics. `viewer`: a live MuJoCo viewer
+    refreshed every control tick; `observe`: an `olfc.observing.ObserveOptions` (video, Rerun log) or None.
 
     Torch runs on one intra-op thread during the task (restored afterwards): the after-learning run is chaotic in
     the last bits of the learned weights, and a multi-threaded sum changes them with the machine's core count
@@ -352,13 +361,20 @@ def run_task(
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    observation = None
+    if observe is not None and observe.any:
+        from olfc.observing import Observation
+
+        observation = Observation(observe, "stamp-task")
     try:
-        return _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir)
+        return _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir, observation)
     finally:
         torch.set_num_threads(threads)
+        if observation is not None:
+            observation.close()  # a failed run's video and log are finished too
 
 
-def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) -> dict:
+def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir, observation=None) -> dict:
     import cv2
     import matplotlib
 
@@ -432,6 +448,13 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     learned = make_learned(config.variant, geo, cache_dir=cache_dir, seed=config.seed)
     learned.learner.frozen = True
     with_co_contraction(learned.controller, config.co_contraction_n)
+    watch = None
+    if observation is not None:
+        from stamp_task.observing import TaskObservation
+
+        watch = TaskObservation(observation, tracker, x_place_true)
+        observation.attach(arm, "stamp task")
+        learned.controller = watch.observation.controller(learned.controller)
     if config.joint_sensors:
         source = JointSensorSource(ik)
     else:
@@ -453,15 +476,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
 
     handle = None
     if viewer:
-        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            print(
-                "stamp-task: --viewer needs a display (DISPLAY/WAYLAND_DISPLAY unset): running headless",
-                file=sys.stderr,
-            )
-        else:
-            import mujoco.viewer
+        from stamp_task.observing import open_viewer
 
-            handle = mujoco.viewer.launch_passive(arm.model, arm.data)
+        handle = open_viewer(arm)  # refreshed after every control tick
     # per run: waypoints, approach, descent (upper bounds), press (6) and lift (up to 8)
     total = 2 * (5 + config.approach_steps + 1 + config.descend_max_steps + 14) + (
         config.episodes if config.learning else 0
@@ -472,11 +489,13 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     def on_progress(phase, k):
         bar.update(1)
         bar.set_postfix_str(phase)
-        if handle is not None:
-            handle.sync()
+        if watch is not None:
+            watch.progress(phase)
 
     def frame_saver(tag):
         def save(phase, k, m):
+            if watch is not None:
+                watch.frame(phase, k, m)
             if m.image is None or m.frame is None:
                 return
             first = (phase, k) in (("approach", 0), ("descend", 0))
@@ -493,6 +512,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         tracker.T_camera_board_prev = None
         source.reset()
         observer = SimulationObserver(plant, x_place_true)
+        if watch is not None:
+            watch.run(f"{tag} learning", observer)
         routine = StampRoutine(
             body, geo, learned.controller, source, ik, targets, routine_cfg, observer, frame_saver(tag), on_progress
         )
@@ -549,6 +570,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     learning = None
     if config.learning:
         learning_cfg = LearningConfig(config.episodes, config.trials)
+        if watch is not None:
+            watch.run("learning")
         lsum = run_learning_phase(
             body,
             geo,
@@ -578,8 +601,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     if handle is not None:
         handle.close()
     camera.close()
+    observed = None if watch is None else watch.observation.close()
     for msg in msgs:
-        print(f"stamp-task: {msg}", file=sys.stderr)
+        log.warning("stamp-task: %s", msg)
 
     metrics = {
         "config": config.__dict__,
@@ -623,6 +647,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         },
         "runtime_s": record.runtime_s,
     }
+    if observed is not None:
+        metrics["observed"] = observed
     metrics = record.write(metrics)
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
@@ -685,7 +711,11 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--approach-steps", type=int, default=TaskConfig.approach_steps, help=steps_help)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
-    p.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
+    p.add_argument(
+        "--viewer", action="store_true", help="open the MuJoCo viewer, refreshed every control tick (needs a display)"
+    )
+    add_observe_options(p)
+    add_verbosity_options(p)
     p.add_argument(
         "--slack-takeup",
         action="store_true",
@@ -700,7 +730,9 @@ def task_main(argv: list[str] | None = None) -> int:
     add_routine_options(p)
     add_run_options(p, cache_default=TASK_CACHE_DIR)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    configure_logging(verbosity(args))
     try:
+        observe = observe_options(args)
         cfg = TaskConfig(
             co_contraction_n=args.co_contraction_N,
             routine=routine_overrides(args),
@@ -724,11 +756,17 @@ def task_main(argv: list[str] | None = None) -> int:
         )
         _preflight(cfg, args.out, args.calibration, args.cache_dir)
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-task: error: {exc}", file=sys.stderr)
+        log.error("stamp-task: error: %s", exc)
         return EXIT_BAD_INPUT
     try:
         m = run_task(
-            cfg, args.out, args.calibration, viewer=args.viewer, progress=not args.no_progress, cache_dir=args.cache_dir
+            cfg,
+            args.out,
+            args.calibration,
+            viewer=args.viewer,
+            progress=not args.no_progress,
+            cache_dir=args.cache_dir,
+            observe=observe,
         )
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-task", args.out, exc)
@@ -748,12 +786,12 @@ def task_main(argv: list[str] | None = None) -> int:
         + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
     )
     if m["aborted"]:
-        print(f"stamp-task: failed: the routine aborted: {m['abort_reason']}", file=sys.stderr)
+        log.error("stamp-task: failed: the routine aborted: %s", m["abort_reason"])
         write_status(args.out, "aborted", str(m["abort_reason"]))
         return EXIT_FAILED
     missed = goal_missed(imp)
     if missed:
-        print(f"stamp-task: goal missed: {missed}", file=sys.stderr)
+        log.warning("stamp-task: goal missed: %s", missed)
     write_status(args.out, "done", missed, goal_met=not missed)
     return EXIT_DONE
 

@@ -6,11 +6,13 @@ Exit codes (`olfc.outputs`): 0 done, 1 the run failed or aborted (the reason on 
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 
 from olfc.errors import ConfigError, OlfcError
 from olfc.outputs import EXIT_FAILED, write_status
+
+log = logging.getLogger(__name__)
 
 __all__ = ["check_common", "failed", "goal_missed"]
 
@@ -50,9 +52,9 @@ def goal_missed(imprint: dict) -> str:
 
 def failed(prog: str, out_dir: Path, exc: Exception) -> int:
     """Report a run that failed after it started: stderr, metrics.json status, exit code 1."""
-    print(f"{prog}: failed: {exc}", file=sys.stderr)
+    log.error("%s: failed: %s", prog, exc)
     try:
         write_status(out_dir, "failed", str(exc))
     except OlfcError as write_exc:
-        print(f"{prog}: {write_exc}", file=sys.stderr)
+        log.error("%s: %s", prog, write_exc)
     return EXIT_FAILED

@@ -12,6 +12,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import logging
 import sys
 import time
 from dataclasses import dataclass
@@ -32,10 +33,13 @@ from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
+from olfc.log import add_verbosity_options, configure_logging, verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 
 __all__ = ["CalibrateConfig", "main", "run_calibration"]
+
+log = logging.getLogger(__name__)
 
 _JOINT_BOX_DEG = np.array([[0.0, 60.0], [-60.0, 0.0], [0.0, 60.0], [-100.0, -20.0], [0.0, 60.0]])
 
@@ -233,6 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--views", type=int, default=15, help="ChArUco views for the intrinsics (default 15, >= 10)")
     p.add_argument("--postures", type=int, default=30, help="arm postures for the hand-board offset (default 30)")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    add_verbosity_options(p)
     return p
 
 
@@ -240,20 +245,21 @@ def main(argv: list[str] | None = None) -> int:
     """Console entry point: exit 0 done, 1 the calibration failed (reason on stderr and in metrics.json),
     2 bad input (one-line error before any work)."""
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    configure_logging(verbosity(args))
     try:
         config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
         prepare_dir(args.out, "--out")
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-calibrate: error: {exc}", file=sys.stderr)
+        log.error("stamp-calibrate: error: %s", exc)
         return EXIT_BAD_INPUT
     try:
         m = run_calibration(config, args.out, progress=not args.no_progress)
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-calibrate: failed: {exc}", file=sys.stderr)
+        log.error("stamp-calibrate: failed: %s", exc)
         try:
             write_status(args.out, "failed", str(exc))
         except OlfcError as write_exc:
-            print(f"stamp-calibrate: {write_exc}", file=sys.stderr)
+            log.error("stamp-calibrate: %s", write_exc)
         return EXIT_FAILED
     write_status(args.out, "done")
     i, e, h = m["intrinsics"], m["extrinsics"], m["hand_marker"]

@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -25,10 +26,13 @@ from tqdm import tqdm
 
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
+from olfc.log import add_verbosity_options, configure_logging, verbosity
 from olfc.outputs import EXIT_BAD_INPUT, prepare_dir
 from stamp_task.routine_options import add_routine_options, routine_overrides
 
 __all__ = ["curve_summary", "summarise_run", "sweep_main"]
+
+log = logging.getLogger(__name__)
 
 
 def _comma_list(text: str, kind: type) -> list:
@@ -167,7 +171,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     add_run_options(p)
+    add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    configure_logging(verbosity(args))
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
     record = Run("stamp-sweep", args, args.out)
@@ -204,7 +210,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
         prepare_dir(args.out, "--out")
         prepare_dir(args.cache_dir, "--cache-dir")
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-sweep: error: {exc}", file=sys.stderr)
+        log.error("stamp-sweep: error: %s", exc)
         return EXIT_BAD_INPUT
     try:
         rows, curves = [], []

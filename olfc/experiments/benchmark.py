@@ -133,7 +133,18 @@ def _row(graph, extra: dict | None = None) -> dict:
     }
 
 
-def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progress: bool) -> dict:
+def _watch(observation, body, controller, label: str):
+    """With an `observation`: film and log the first episode of `controller` on `body` (captioned `label`);
+    returns the controller to run (wrapped for the captions, its answers unchanged)."""
+    if observation is None:
+        return controller
+    observation.attach(getattr(body, "body", body), label, max_episodes=1)  # a DitheredBody holds the arm
+    return observation.controller(controller)
+
+
+def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progress: bool, observation=None) -> dict:
+    """One setup: every controller's rows. `observation` (optional) films the first episode of each controller
+    (not the oracle's, whose rollouts would be filmed too)."""
     rng = np.random.default_rng(config.seed)
     eval_starts, learn_starts = draw_starts(rng, config.eval_starts), draw_starts(rng, config.learn_episodes)
     eval_proto = ProtocolConfig(n_trial_max=config.trials, n_rand_max=config.eval_starts)
@@ -142,7 +153,8 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
     cache = Path(config.cache_dir)
     rows: dict = {}
     arm, geo = _body(config, body_seed, theta_ref)
-    rows["BFC"] = _row(run_graph(arm, bfc_controller(geo), theta_ref, eval_starts, geo.motor_lengths, eval_proto))
+    bfc = _watch(observation, arm, bfc_controller(geo), "BFC")
+    rows["BFC"] = _row(run_graph(arm, bfc, theta_ref, eval_starts, geo.motor_lengths, eval_proto))
     # (row label, variant, learning starts): every learned row, and the default one after a short learning
     runs = [(v, v, learn_starts) for v in config.variant_list()]
     short = learn_starts[: config.moonshot_episodes]
@@ -150,6 +162,7 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
     for label, variant, starts in runs:
         arm, geo = _body(config, body_seed, theta_ref)
         lc = make_learned(variant, geo, cache, config.seed, pretrain=pretrain, progress=progress)
+        lc.controller = _watch(observation, arm, lc.controller, f"{label} (learning)")
         t0 = time.perf_counter()
         during = lc.learn(arm, theta_ref, starts, geo.motor_lengths, learn_proto, desc=f"{label} learning")
         after = run_graph(arm, lc.controller, theta_ref, eval_starts, geo.motor_lengths, eval_proto)
@@ -163,6 +176,8 @@ def _setup(config: BenchmarkConfig, body_seed: int, theta_ref: np.ndarray, progr
                 "wall_s": time.perf_counter() - t0,
             },
         )
+    if observation is not None:
+        observation.detach()
     if config.oracle_starts > 0:
         arm, geo = make_arm(body_seed, config.seed)
         oracle = OracleController(arm, geo, config.oracle_rollouts)
@@ -213,14 +228,16 @@ def _median(values: list[float]) -> float | None:
     return m if np.isfinite(m) else None
 
 
-def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
+def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True, observation=None) -> dict:
+    """Every setup of the grid; writes metrics.json, benchmark.png and benchmark.md. `observation` (optional, an
+    `olfc.observing.Observation`) films and logs the first episode of each controller on the first setup."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     record = Run("benchmark", config, out_dir)
     grid = [(b, t) for b in config.body_seed_list() for t in config.target_list()]
     setups = []
-    for body_seed, theta_ref in tqdm(grid, desc="benchmark setups", disable=not progress):
-        setups.append(_setup(config, body_seed, theta_ref, progress=False))
+    for i, (body_seed, theta_ref) in enumerate(tqdm(grid, desc="benchmark setups", disable=not progress)):
+        setups.append(_setup(config, body_seed, theta_ref, progress=False, observation=observation if i == 0 else None))
     metrics = {
         "setups": setups,
         "summary": summary_table(setups),
@@ -228,7 +245,8 @@ def run(config: BenchmarkConfig, out_dir: Path, progress: bool = True) -> dict:
         "feedforward": "geometric model + zero offset (N_trial = 0, same for every controller)",
     }
     _plot(out_dir, metrics)
-    metrics = record.write(metrics)
+    extra = {} if observation is None else {"observed": observation.summary()}
+    metrics = record.write(metrics, **extra)
     path = record.path
     from olfc.experiments.benchmark_report import render_page
 

@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 
+from olfc.log import add_verbosity_options, configure_logging, verbosity
+
 __all__ = ["goal_lines", "render_page", "summary_rows"]
+
+log = logging.getLogger(__name__)
 
 _TRIALS = (1, 2, 5, 10)
 
@@ -139,12 +144,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("metrics", type=Path, nargs="?", default=Path("runs/benchmark/metrics.json"))
     parser.add_argument("--out", type=Path, default=Path("docs/benchmark.md"), help="page to write")
     parser.add_argument("--title", default="Benchmark: learned controllers against BFC", help="page title")
+    add_verbosity_options(parser)
     args = parser.parse_args(argv)
+    configure_logging(verbosity(args))
     try:
         m = json.loads(args.metrics.read_text())
         page = render_page(m, str(args.metrics), args.title)
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        print(f"benchmark_report: error: no benchmark metrics.json at {args.metrics}: {exc}", file=sys.stderr)
+        log.error("benchmark_report: error: no benchmark metrics.json at %s: %s", args.metrics, exc)
         return 2
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(page)

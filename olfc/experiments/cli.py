@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import json
+import logging
 import math
 import sys
 from collections.abc import Callable
@@ -32,9 +34,13 @@ from olfc.experiments import (
 )
 from olfc.experiments.harness import join_negative_values
 from olfc.experiments.report import to_jsonable
+from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.observing.session import add_observe_options, observe_options
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
-__all__ = ["EXPERIMENTS", "join_negative_values", "main"]
+__all__ = ["EXPERIMENTS", "OBSERVABLE", "join_negative_values", "main"]
+
+log = logging.getLogger(__name__)
 
 #: name -> (config class, run function, one-line description)
 EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
@@ -80,6 +86,16 @@ EXPERIMENTS: dict[str, tuple[type, Callable, str]] = {
 }
 
 
+def _observable(run: Callable) -> bool:
+    """True for a run function that takes an `observation` (an experiment that moves a simulated arm and can be
+    filmed and logged: `--video`, `--rerun`)."""
+    return "observation" in inspect.signature(run).parameters
+
+
+#: The experiments that take `--video` / `--video-fps` / `--rerun`.
+OBSERVABLE = tuple(name for name, (_, run, _) in EXPERIMENTS.items() if _observable(run))
+
+
 def _add_config_options(parser: argparse.ArgumentParser, config_cls: type) -> None:
     for f in dataclasses.fields(config_cls):
         flag = "--" + f.name.replace("_", "-")
@@ -100,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=description, description=description)
         p.add_argument("--out", type=Path, default=Path("runs") / name, help="output folder (default: %(default)s)")
         p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+        add_verbosity_options(p)
+        if name in OBSERVABLE:
+            add_observe_options(p)
         _add_config_options(p, config_cls)
     return parser
 
@@ -135,6 +154,7 @@ def check_fields(config) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    configure_logging(verbosity(args))
     import torch
 
     torch.set_num_threads(1)  # small networks: one thread is faster than two on 2 cores
@@ -144,31 +164,41 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = config_cls(**values)
         check_fields(config)
+        observe = observe_options(args) if args.name in OBSERVABLE else None
         prepare_dir(args.out, "--out")
         if getattr(config, "cache_dir", None):
             prepare_dir(config.cache_dir, "--cache-dir")
     except OlfcError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        log.error("%s: error: %s", prog, exc)
         return EXIT_BAD_INPUT
+    observation = None
+    if observe is not None and observe.any:
+        from olfc.observing import Observation
+
+        observation = Observation(observe, prog)
+    kwargs = {} if observation is None else {"observation": observation}
     try:
-        metrics = run(config, args.out, progress=not args.no_progress)
+        metrics = run(config, args.out, progress=not args.no_progress, **kwargs)
     except ConfigError as exc:  # bad input only the run could see (e.g. a target outside the joint limits)
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        log.error("%s: error: %s", prog, exc)
         return EXIT_BAD_INPUT
     except OlfcError as exc:
-        print(f"{prog}: failed: {exc}", file=sys.stderr)
+        log.error("%s: failed: %s", prog, exc)
         try:
             write_status(args.out, "failed", str(exc), experiment=args.name)
         except OlfcError as write_exc:
-            print(f"{prog}: {write_exc}", file=sys.stderr)
+            log.error("%s: %s", prog, write_exc)
         return EXIT_FAILED
+    finally:
+        if observation is not None:
+            observation.close()
     write_status(args.out, "done", experiment=args.name)
     if args.name == "benchmark" and "summary" in metrics:  # a completed run that misses a goal says so
         from olfc.experiments.benchmark_report import goal_lines
 
         for line in goal_lines(to_jsonable(metrics))[:3]:
             if "not met" in line:
-                print(f"{prog}: goal missed: {line[2:].replace('**', '')}", file=sys.stderr)
+                log.warning("%s: goal missed: %s", prog, line[2:].replace("**", ""))
     summary = to_jsonable({k: v for k, v in metrics.items() if k not in ("config", "body_config")})
     print(json.dumps(_short(summary), indent=1)[:4000])
     print(f"wrote {args.out}/metrics.json and plots")

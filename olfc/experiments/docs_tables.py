@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import re
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,8 +31,11 @@ from olfc.experiments.results_tables import (
     structures_columns,
     structures_table,
 )
+from olfc.log import add_verbosity_options, configure_logging, verbosity
 
 __all__ = ["KINDS", "Block", "Renderer", "find_blocks", "main", "regenerate"]
+
+log = logging.getLogger(__name__)
 
 _START = re.compile(r"<!-- generated: (?P<kind>[\w-]+)(?P<sources>(?: [^ >]+)+) -->\n")
 _END = "<!-- generated: end -->"
@@ -102,17 +105,19 @@ def main(argv: list[str] | None = None, kinds: dict[str, Renderer] = KINDS) -> i
     p.add_argument("files", nargs="+", type=Path, help="Markdown files with generated blocks")
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder the sources are read from (default runs)")
     p.add_argument("--check", action="store_true", help="change nothing; exit 1 if a block is out of date")
+    add_verbosity_options(p)
     args = p.parse_args(argv)
+    configure_logging(verbosity(args))
     stale = []
     for path in args.files:
         try:
             text = path.read_text(encoding="utf-8")
             new, notes = regenerate(text, args.runs, kinds)
         except (OSError, ValueError, KeyError) as exc:
-            print(f"docs_tables: error: {path}: {exc}", file=sys.stderr)
+            log.error("docs_tables: error: %s: %s", path, exc)
             return 2
         for note in notes:
-            print(f"{path}: {note}", file=sys.stderr)
+            log.warning("%s: %s", path, note)
         if new != text:
             stale.append(str(path))
             if not args.check:

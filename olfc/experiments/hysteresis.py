@@ -82,10 +82,13 @@ def sweep_joint(
     half_period_s: float,
     command_dt_s: float,
     progress: bool = True,
+    on_command: Callable[[int, int, np.ndarray], None] | None = None,
 ) -> SweepResult:
     """Stream θ_ref(t) for `joint` (0 → `amplitude` [rad] → 0, `cycles` times) to the body.
 
-    `length_model(θ) -> l_ref` maps a posture [rad], (5,), to motor lengths [m], (10,).
+    `length_model(θ) -> l_ref` maps a posture [rad], (5,), to motor lengths [m], (10,); `on_command(cycle,
+    branch, θ_ref)` (optional, e.g. an observer's caption) is told each target before it is sent (branch 0 out,
+    1 back).
     """
     n = max(1, round(half_period_s / command_dt_s))
     out = np.linspace(0.0, amplitude, n + 1)[1:]
@@ -103,6 +106,8 @@ def sweep_joint(
             for k in range(n):
                 target = np.zeros(len(JOINT_NAMES))
                 target[joint] = profile[b, k]
+                if on_command is not None:
+                    on_command(c, b, target)
                 s = body.command(length_model(target), duration=command_dt_s, settle=False)
                 if s.theta is None:
                     from olfc.errors import OlfcError
@@ -152,8 +157,9 @@ def design_error_mm(arm: SimulatedArm, geo: GeometricModel, n: int, rng: np.rand
     }
 
 
-def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
-    """Run both sweeps on a fresh simulated arm; write metrics.json, trajectory.csv and PNGs."""
+def run(config: HysteresisConfig, out_dir: Path, progress: bool = True, observation=None) -> dict:
+    """Run both sweeps on a fresh simulated arm; write metrics.json, trajectory.csv and PNGs. `observation`: an
+    `olfc.observing.Observation` that films and logs the sweeps (None: none)."""
     out_dir = Path(out_dir)
     record = Run("hysteresis", config, out_dir)
     arm_config = SimArmConfig(body_seed=config.body_seed)
@@ -169,9 +175,18 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
         model_note = f"self-body JMM h(θ, 30 N) trained on {len(jmms.data.theta)} samples"
         arm.command(length_model(np.zeros(len(JOINT_NAMES))))  # back to θ = 0 by a command, never teleported
     sim0, wall0 = arm.sim_seconds, arm.wall_seconds
+    if observation is not None:
+        observation.attach(arm, "hysteresis")
 
     sweeps = []
     for joint, amp_deg in (("E-p", config.elbow_amplitude_deg), ("S-r", config.shoulder_amplitude_deg)):
+        tell = None
+        if observation is not None:
+
+            def tell(c, b, target, joint=joint):
+                observation.phase(f"sweep {joint}, cycle {c + 1}/{config.cycles} {('out', 'back')[b]}")
+                observation.theta_ref(target)
+
         sweeps.append(
             sweep_joint(
                 arm,
@@ -182,8 +197,11 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
                 config.half_period_s,
                 config.command_dt_s,
                 progress,
+                tell,
             )
         )
+    if observation is not None:
+        observation.detach()
     realtime = (arm.sim_seconds - sim0) / max(arm.wall_seconds - wall0, 1e-9)
     tensions = np.concatenate([s.tension.reshape(-1, 10) for s in sweeps])
     slack = np.concatenate([s.slack.reshape(-1, 10) for s in sweeps])
@@ -200,7 +218,8 @@ def run(config: HysteresisConfig, out_dir: Path, progress: bool = True) -> dict:
     _write_trajectory(out_dir, sweeps)
     _plot_loops(out_dir, sweeps)
     _plot_timeseries(out_dir, sweeps)
-    metrics = record.write(metrics, body_config=arm_config.to_dict())
+    extra = {} if observation is None else {"observed": observation.summary()}
+    metrics = record.write(metrics, body_config=arm_config.to_dict(), **extra)
     return metrics
 
 

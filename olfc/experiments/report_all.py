@@ -6,6 +6,7 @@ verdicts are computed from the metrics by the rules written next to each row, ne
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,6 +16,8 @@ from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, situa
 from olfc.experiments.harness import Run
 
 __all__ = ["AllConfig", "run"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,7 @@ def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
     results = {}
     for name, fn, cfg in steps:
         if progress:
-            print(f"== {name}", flush=True)
+            log.info("== %s", name)
         results[name] = fn(cfg, out_dir / name, progress)
     import json
 

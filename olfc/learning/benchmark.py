@@ -10,6 +10,7 @@ learned. Prints one line per size and the ratio of the largest to the smallest.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 
@@ -19,9 +20,12 @@ import torch
 from olfc.geometric import GeometricModel
 from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions
+from olfc.log import add_verbosity_options, configure_logging, verbosity
 from olfc.networks.transition import TypeBNetwork
 
 __all__ = ["main", "update_times_ms"]
+
+log = logging.getLogger(__name__)
 
 
 def _learner(n_store: int, seed: int = 0) -> OnlineLearner:
@@ -63,9 +67,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m olfc.learning.benchmark", description=__doc__.splitlines()[0])
     parser.add_argument("sizes", nargs="*", type=int, default=[300, 20000], help="store sizes (default: 300 20000)")
     parser.add_argument("--calls", type=int, default=200, help="updates timed per size (default: 200)")
+    add_verbosity_options(parser)
     args = parser.parse_args(argv)
+    configure_logging(verbosity(args))
     if not args.sizes or min(args.sizes) < 1 or args.calls < 1:
-        print("benchmark: error: sizes and --calls must be >= 1", file=sys.stderr)
+        log.error("benchmark: error: sizes and --calls must be >= 1")
         return 2
     torch.set_num_threads(1)
     results = update_times_ms(args.sizes, args.calls)

@@ -25,7 +25,7 @@ def _imprint(center=1.0, coverage=1.0, peak=25.0, smear=0.3):
 def _stub_task(monkeypatch, aborted=False, reason="", calls=None, **imprint):
     calls = [] if calls is None else calls
 
-    def fake(cfg, out_dir, calibration=None, viewer=False, progress=True, cache_dir=None):
+    def fake(cfg, out_dir, calibration=None, viewer=False, progress=True, cache_dir=None, observe=None):
         calls.append({"progress": progress, "cache_dir": cache_dir})
         m = {
             "before": {"final_position_error_mm": 3.0},
