@@ -154,7 +154,7 @@ class Observation:
             if self._video is not None:
                 self._video()
             if self.rerun is not None:
-                self.rerun.status(" | ".join(t for t in (self.status.label, self.status.phase) if t))
+                self.rerun.status(self.status.heading)
                 self.rerun.tick(arm.true_theta(), arm.true_tension())
             for extra in self._extra:
                 extra()

@@ -44,9 +44,15 @@ class RunStatus:
     theta_ref: np.ndarray | None = None
     error_text: str = ""
 
+    @property
+    def heading(self) -> str:
+        """"label | phase" (the phase left out when empty or the same as the label)."""
+        phase = "" if self.phase == self.label else self.phase
+        return " | ".join(t for t in (self.label, phase) if t)
+
     def caption(self, theta_true: np.ndarray | None) -> list[str]:
         """The overlay lines: label and phase, episode and trial, error."""
-        lines = [" | ".join(t for t in (self.label, self.phase) if t)]
+        lines = [self.heading]
         counts = []
         if self.episode:
             counts.append(f"episode {self.episode}")

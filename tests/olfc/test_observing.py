@@ -193,3 +193,23 @@ def test_rerun_log_is_a_loadable_rrd(tmp_path, fresh_arm):
 def test_summary_is_json_ready(tmp_path):
     obs = Observation(ObserveOptions())
     assert json.loads(json.dumps(obs.close())) == {"video": None, "video_fps": 30.0, "rerun": None, "body_time_s": 0.0}
+
+
+def test_hysteresis_cli_films_the_sweeps(tmp_path, capsys):
+    """`olfc-experiment hysteresis --video`: the mp4 holds one frame per 1/fps s of the sweeps' body time (plus the
+    first), and metrics.json says so."""
+    pytest.importorskip("imageio_ffmpeg")
+    import imageio.v2 as iio
+
+    from olfc.experiments.cli import main
+
+    out = tmp_path / "out"
+    argv = ["hysteresis", "--out", str(out), "--no-progress", "--cycles", "2", "--half-period-s", "0.2"]
+    argv += ["--design-error-postures", "5", "--video", str(out / "run.mp4"), "--video-fps", "20"]
+    assert main(argv) == 0
+    observed = json.loads((out / "metrics.json").read_text())["observed"]
+    body_s = 2 * 2 * 2 * 0.2  # two joints, two cycles, out and back
+    assert observed["body_time_s"] == pytest.approx(body_s)
+    assert observed["video_frames"] == 1 + round(body_s * 20)
+    assert iio.get_reader(str(out / "run.mp4")).count_frames() == observed["video_frames"]
+    assert "video:" in capsys.readouterr().err
