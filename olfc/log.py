@@ -17,6 +17,7 @@ __all__ = [
     "LOGGER_NAMES",
     "StderrHandler",
     "add_verbosity_options",
+    "apply_verbosity",
     "configure_logging",
     "level_for",
     "verbosity",
@@ -70,9 +71,21 @@ def add_verbosity_options(parser: argparse.ArgumentParser) -> None:
     `verbosity(args)`."""
     group = parser.add_mutually_exclusive_group()
     group.add_argument("-v", "--verbose", action="store_true", help="also print debug messages on stderr")
-    group.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors on stderr")
+    group.add_argument(
+        "-q", "--quiet", action="store_true", help="print only warnings and errors on stderr, no progress bars"
+    )
 
 
 def verbosity(args: argparse.Namespace) -> int:
     """-1 with `--quiet`, 1 with `--verbose`, else 0 (from `add_verbosity_options`)."""
     return -1 if getattr(args, "quiet", False) else int(bool(getattr(args, "verbose", False)))
+
+
+def apply_verbosity(args: argparse.Namespace) -> int:
+    """`configure_logging` from the parsed `-q` / `-v`; `-q` also hides the progress bars (sets
+    `args.no_progress` where the tool has it). Returns the verbosity."""
+    level = verbosity(args)
+    configure_logging(level)
+    if level < 0 and hasattr(args, "no_progress"):
+        args.no_progress = True
+    return level

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.observing.session import add_observe_options, observe_options
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
@@ -218,7 +218,7 @@ def estimate_main(argv: list[str] | None = None) -> int:
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
     add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     try:
         cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
         _preflight(cfg, args.out, args.calibration)
@@ -730,7 +730,7 @@ def task_main(argv: list[str] | None = None) -> int:
     add_routine_options(p)
     add_run_options(p, cache_default=TASK_CACHE_DIR)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     try:
         observe = observe_options(args)
         cfg = TaskConfig(

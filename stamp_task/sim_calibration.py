@@ -33,7 +33,7 @@ from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
 from calibration.transforms import invert, make_transform, transform_errors
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 
@@ -245,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     """Console entry point: exit 0 done, 1 the calibration failed (reason on stderr and in metrics.json),
     2 bad input (one-line error before any work)."""
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     try:
         config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
         prepare_dir(args.out, "--out")

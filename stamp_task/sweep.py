@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, prepare_dir
 from stamp_task.routine_options import add_routine_options, routine_overrides
 
@@ -173,7 +173,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     add_run_options(p)
     add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
     record = Run("stamp-sweep", args, args.out)

@@ -13,7 +13,7 @@ import logging
 import sys
 from pathlib import Path
 
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 
 __all__ = ["goal_lines", "render_page", "summary_rows"]
 
@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--title", default="Benchmark: learned controllers against BFC", help="page title")
     add_verbosity_options(parser)
     args = parser.parse_args(argv)
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     try:
         m = json.loads(args.metrics.read_text())
         page = render_page(m, str(args.metrics), args.title)

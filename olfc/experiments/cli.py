@@ -34,7 +34,7 @@ from olfc.experiments import (
 )
 from olfc.experiments.harness import join_negative_values
 from olfc.experiments.report import to_jsonable
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.observing.session import add_observe_options, observe_options
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 
@@ -154,7 +154,7 @@ def check_fields(config) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     import torch
 
     torch.set_num_threads(1)  # small networks: one thread is faster than two on 2 cores

@@ -31,7 +31,7 @@ from olfc.experiments.results_tables import (
     structures_columns,
     structures_table,
 )
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 
 __all__ = ["KINDS", "Block", "Renderer", "find_blocks", "main", "regenerate"]
 
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None, kinds: dict[str, Renderer] = KINDS) -> i
     p.add_argument("--check", action="store_true", help="change nothing; exit 1 if a block is out of date")
     add_verbosity_options(p)
     args = p.parse_args(argv)
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     stale = []
     for path in args.files:
         try:

@@ -20,7 +20,7 @@ import torch
 from olfc.geometric import GeometricModel
 from olfc.learning.online import OnlineConfig, OnlineLearner
 from olfc.learning.pretraining import PretrainConfig, geometric_transitions
-from olfc.log import add_verbosity_options, configure_logging, verbosity
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.networks.transition import TypeBNetwork
 
 __all__ = ["main", "update_times_ms"]
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--calls", type=int, default=200, help="updates timed per size (default: 200)")
     add_verbosity_options(parser)
     args = parser.parse_args(argv)
-    configure_logging(verbosity(args))
+    apply_verbosity(args)
     if not args.sizes or min(args.sizes) < 1 or args.calls < 1:
         log.error("benchmark: error: sizes and --calls must be >= 1")
         return 2

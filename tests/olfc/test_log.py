@@ -93,3 +93,14 @@ def test_quiet_experiment_hides_info_but_keeps_the_summary_on_stdout(tmp_path, c
     assert captured.out.splitlines()[-1] == f"wrote {out}/metrics.json and plots"
     assert cli.main(["hysteresis", "--out", str(out), "--cache-dir", str(tmp_path / "c")]) == 0
     assert "working on it" in capsys.readouterr().err
+
+
+def test_quiet_also_hides_the_progress_bars():
+    import argparse
+
+    from olfc.log import apply_verbosity
+
+    quiet = argparse.Namespace(quiet=True, verbose=False, no_progress=False)
+    loud = argparse.Namespace(quiet=False, verbose=True, no_progress=False)
+    assert (apply_verbosity(quiet), quiet.no_progress) == (-1, True)
+    assert (apply_verbosity(loud), loud.no_progress) == (1, False)
