@@ -127,7 +127,6 @@ class Observation:
             self.rerun = RerunLog(options.rerun, name, self.clock, options.video_fps)
         self._arm = self._observer = self._video = None
         self._max_episodes: int | None = None
-        self._extra: list = []
         self._closed: dict | None = None
 
     def __repr__(self) -> str:
@@ -140,6 +139,7 @@ class Observation:
         self.detach()
         self.status.label, self.status.phase = label, ""
         self.status.episode, self.status.trial, self.status.theta_ref = 0, None, None
+        self.status.error_text = ""
         self._arm, self._max_episodes = arm, max_episodes
         if self.writer is not None:
             from olfc.observing.video import VideoRecorder
@@ -156,17 +156,11 @@ class Observation:
             if self.rerun is not None:
                 self.rerun.status(self.status.heading)
                 self.rerun.tick(arm.true_theta(), arm.true_tension())
-            for extra in self._extra:
-                extra()
 
         self._observer = on_tick
         arm.tick_observers.append(on_tick)
         if self._video is not None:
             self._video()  # the first frame: the arm as it stands
-
-    def add_tick_observer(self, observe) -> None:
-        """Call `observe()` after every tick of the attached arm too (e.g. a live viewer's sync)."""
-        self._extra.append(observe)
 
     def detach(self) -> None:
         """Let the attached arm go (its tick observer removed, its renderer freed)."""
