@@ -25,6 +25,8 @@ __all__ = ["PLAYBACK_FPS", "VideoRecorder", "VideoWriter", "draw_caption"]
 PLAYBACK_FPS = 30.0
 #: Frame size [px] (width, height); within MuJoCo's default off-screen framebuffer.
 FRAME_SIZE = (640, 480)
+#: Least headlight of the video's scene (ambient, diffuse), in MuJoCo's 0-1 light units.
+HEADLIGHT_FLOOR = (0.3, 0.6)
 
 
 class VideoWriter:
@@ -72,6 +74,16 @@ def draw_caption(rgb: np.ndarray, lines: list[str], corner: list[str]) -> np.nda
     return rgb
 
 
+def _brighten_headlight(scene: mujoco.MjvScene) -> None:
+    """Raise the headlight of this renderer's scene to at least `HEADLIGHT_FLOOR` (ambient, diffuse): the bare
+    arm's model lights it dimly. Only the video's scene changes; the model and every other camera are untouched."""
+    for i in range(scene.nlight):
+        light = scene.lights[i]
+        if light.headlight:
+            light.ambient[:] = np.maximum(light.ambient, HEADLIGHT_FLOOR[0])
+            light.diffuse[:] = np.maximum(light.diffuse, HEADLIGHT_FLOOR[1])
+
+
 class VideoRecorder:
     """Films one simulated arm (its `model`, `data`) into `writer`: call it after every control tick.
 
@@ -107,6 +119,7 @@ class VideoRecorder:
     def capture(self) -> None:
         """Render, caption and write one frame of the present state."""
         self._renderer.update_scene(self.arm.data, self.camera)
+        _brighten_headlight(self._renderer.scene)
         rgb = np.ascontiguousarray(self._renderer.render())
         lines = self.status.caption(self.arm.true_theta())
         speed = f"x{self.speedup:.3g}"
