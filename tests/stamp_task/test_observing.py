@@ -46,3 +46,40 @@ def test_a_sensing_step_captions_the_face_error_and_logs_the_frame(tmp_path):
     assert tracker.drawn == 1 and obs.rerun.entries == 5
     obs.close()
     assert (tmp_path / "run.rrd").stat().st_size > 0
+
+
+def test_the_viewer_is_synced_after_every_control_tick(monkeypatch):
+    """`open_viewer` registers a tick observer: a 0.1 s command (10 ticks) syncs the viewer 10 times."""
+    import mujoco.viewer
+
+    from olfc.sim import SimulatedArm
+    from stamp_task.observing import open_viewer
+
+    class Handle:
+        syncs = 0
+
+        def is_running(self):
+            return True
+
+        def sync(self):
+            Handle.syncs += 1
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda model, data: Handle())
+    arm = SimulatedArm()
+    assert isinstance(open_viewer(arm), Handle)
+    arm.command(arm.state().length_ref, duration=0.1, settle=False)
+    assert Handle.syncs == 10
+
+
+def test_without_a_display_the_viewer_is_skipped_with_a_message(monkeypatch, capsys):
+    from olfc.log import configure_logging
+    from olfc.sim import SimulatedArm
+    from stamp_task.observing import open_viewer
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    configure_logging(0)
+    arm = SimulatedArm()
+    assert open_viewer(arm) is None and arm.tick_observers == []
+    assert "--viewer needs a display" in capsys.readouterr().err
