@@ -21,6 +21,8 @@ import cv2
 import mujoco
 import numpy as np
 
+from calibration.transforms import look_at_rotation, quaternion_wxyz
+
 __all__ = [
     "CAMERA_NAME",
     "CHARUCO_BODY",
@@ -29,7 +31,6 @@ __all__ = [
     "SceneConfig",
     "StampScene",
     "aruco_dictionary",
-    "look_at_rotation",
 ]
 
 CAMERA_NAME = "head_camera"
@@ -51,24 +52,6 @@ def aruco_dictionary(name: str) -> cv2.aruco.Dictionary:
     if not isinstance(code, int) or not name.startswith("DICT_"):
         raise ValueError(f"unknown ArUco dictionary {name!r} (expected e.g. 'DICT_4X4_50')")
     return cv2.aruco.getPredefinedDictionary(code)
-
-
-def look_at_rotation(
-    position: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])
-) -> np.ndarray:
-    """Rotation (3, 3) of a MuJoCo camera at `position` looking at `target` (camera -z forward, +y up)."""
-    forward = np.asarray(target, float) - np.asarray(position, float)
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    cam_up = np.cross(right, forward)
-    return np.column_stack([right, cam_up, -forward])
-
-
-def _quat(rotation: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(rotation, float).reshape(9))
-    return q
 
 
 @dataclass(frozen=True)
@@ -190,7 +173,7 @@ class StampScene:
         torso.add_camera(
             name=CAMERA_NAME,
             pos=list(c.camera_pos),
-            quat=list(_quat(look_at_rotation(np.array(c.camera_pos), np.array(c.camera_target)))),
+            quat=list(quaternion_wxyz(look_at_rotation(np.array(c.camera_pos), np.array(c.camera_target)))),
             fovy=c.fovy_deg,
         )
         for pos in ([0.6, -0.4, 1.2], [0.2, 0.6, 1.0]):
@@ -305,7 +288,7 @@ class StampScene:
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
             size=[c.stamp_radius, c.stamp_length / 2, 0],
             pos=[-0.02 - c.stamp_length / 2, 0.0, -0.03],
-            quat=list(_quat(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))),
+            quat=list(quaternion_wxyz(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))),
             rgba=[0.15, 0.15, 0.55, 1],
             **massless,
         )
@@ -354,7 +337,7 @@ class StampScene:
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[extent, extent, _HALF_THICK],
             pos=list(T[:3, 3] + R_hand_geom @ np.array([0.0, 0.0, -3 * _HALF_THICK])),
-            quat=list(_quat(R_hand_geom)),
+            quat=list(quaternion_wxyz(R_hand_geom)),
             rgba=[1, 1, 1, 1],
             **massless,
         )
@@ -367,11 +350,11 @@ class StampScene:
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=[half, half, _HALF_THICK],
                 pos=list(center),
-                quat=list(_quat(R_hand_geom)),
+                quat=list(quaternion_wxyz(R_hand_geom)),
                 material=name,
                 **massless,
             )
-        hand.add_site(name=HAND_BOARD_NAME, pos=list(T[:3, 3]), quat=list(_quat(T[:3, :3])))
+        hand.add_site(name=HAND_BOARD_NAME, pos=list(T[:3, 3]), quat=list(quaternion_wxyz(T[:3, :3])))
 
     def _add_charuco(self, spec: mujoco.MjSpec) -> None:
         c = self.config
@@ -397,7 +380,7 @@ class StampScene:
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[sx / 2, sy / 2, _HALF_THICK],
             pos=[sx / 2, sy / 2, _HALF_THICK],
-            quat=list(_quat(_R_CHARUCO_GEOM)),
+            quat=list(quaternion_wxyz(_R_CHARUCO_GEOM)),
             material="charuco",
             contype=0,
             conaffinity=0,
@@ -413,6 +396,6 @@ class StampScene:
             data.mocap_quat[mocap] = [1, 0, 0, 0]
         else:
             data.mocap_pos[mocap] = T_world_charuco[:3, 3]
-            data.mocap_quat[mocap] = _quat(T_world_charuco[:3, :3])
+            data.mocap_quat[mocap] = quaternion_wxyz(T_world_charuco[:3, :3])
         mujoco.mj_kinematics(model, data)
         mujoco.mj_camlight(model, data)

@@ -29,7 +29,7 @@ from calibration.files import (
     save_calibration,
 )
 from calibration.intrinsics import CharucoTarget, calibrate_intrinsics
-from calibration.transforms import invert, make_transform, transform_errors
+from calibration.transforms import invert, look_at_rotation, make_transform, rotation_about, transform_errors
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir, write_status
@@ -66,19 +66,13 @@ class CalibrateConfig:
             )
 
 
-def _rot(axis: int, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = [(1, 2), (0, 2), (0, 1)][axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
-
-
 def _board_in_front(T_world_cam: np.ndarray, target, dist: float, u: float, v: float, tilt: np.ndarray) -> np.ndarray:
     """World pose of the ChArUco frame with its centre `dist` m in front of the camera, offset (u, v) in
-    normalised image coordinates, facing the camera, tilted by `tilt` (rx, ry, rz) [rad]."""
+    normalised image coordinates, facing the camera, tilted by `tilt` (rx, ry, rz) [rad]: rx about camera x, then
+    -ry about y, then rz about z (the sign of ry is the one the seeded views were drawn with)."""
     sx, sy = target.squares[0] * target.square, target.squares[1] * target.square
-    R = T_world_cam[:3, :3] @ _rot(0, tilt[0]) @ _rot(1, tilt[1]) @ _rot(2, tilt[2])  # board z ≈ camera z (into board)
+    tilt_R = rotation_about("x", tilt[0]) @ rotation_about("y", -tilt[1]) @ rotation_about("z", tilt[2])
+    R = T_world_cam[:3, :3] @ tilt_R  # board z ≈ camera z (into board)
     center_cam = np.array([u * dist, v * dist, dist])
     center_world = T_world_cam[:3, :3] @ center_cam + T_world_cam[:3, 3]
     return make_transform(R, center_world - R @ np.array([sx / 2.0, sy / 2.0, 0.0]))
@@ -104,7 +98,6 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
     target = CharucoTarget(
         scene_cfg.charuco_squares, scene_cfg.charuco_square, scene_cfg.charuco_marker, scene_cfg.charuco_dictionary
     )
-    from stamp_task.scene import look_at_rotation
 
     # Where the camera was mounted (design values): only used to hold boards in front of it.
     T_world_body = true_T_world_body(model, data)

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from calibration.files import Calibration, CameraIntrinsics, HandBoardSpec
-from calibration.transforms import invert, rotation_angle, transform_from_rvec
+from calibration.transforms import invert, rotation_angle, rvec_tvec, transform_from_rvec
 from olfc.errors import OlfcError
 
 __all__ = [
@@ -326,8 +326,8 @@ class MarkerTracker:
         if frame.board.observed:
             poses.append((frame.board.T_camera_board, self.board.marker_size * 1.5))
         for T, length in poses:
-            rvec, _ = cv2.Rodrigues(np.ascontiguousarray(T[:3, :3]))
-            cv2.drawFrameAxes(out, K, dist, rvec, T[:3, 3].reshape(3, 1), length, 2)
+            rvec, tvec = rvec_tvec(T)
+            cv2.drawFrameAxes(out, K, dist, rvec, tvec, length, 2)
         text = "board: " + (
             f"{len(frame.board.marker_ids)} markers, {frame.board.reprojection_error:.2f} px"
             if frame.board.observed

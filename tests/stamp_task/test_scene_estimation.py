@@ -1,11 +1,10 @@
 """Rendered scene (640x480): the hand board is seen at a working posture, and hidden → "not observed"."""
 
-import cv2
 import numpy as np
 import pytest
 
 from calibration.files import Calibration, HandBoardSpec, MarkerSpec
-from calibration.transforms import invert, transform_errors
+from calibration.transforms import invert, rotation_about, transform_errors
 from olfc.geometric import GeometricModel
 from olfc.protocol import command_posture
 from olfc.sim import SimArmConfig, SimulatedArm
@@ -53,7 +52,7 @@ def test_board_observed_and_pose_close_to_truth(visible):
     arm, _, cal, _, image = visible
     T_true = invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data)
     T_prior = T_true.copy()
-    T_prior[:3, :3] = T_true[:3, :3] @ cv2.Rodrigues(np.array([0.0, np.deg2rad(10.0), 0.0]))[0]
+    T_prior[:3, :3] = T_true[:3, :3] @ rotation_about("y", np.deg2rad(10.0))
     frame = MarkerTracker(cal).observe(image, T_prior)
     assert frame.board.observed, frame.board.reason
     dp, dr = transform_errors(frame.board.T_camera_board, T_true)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from calibration.files import CameraIntrinsics, HandBoardSpec
-from calibration.transforms import make_transform, rotation_angle, transform_errors
+from calibration.transforms import make_transform, rotation_angle, rotation_from_vector, rvec_tvec, transform_errors
 from stamp_task.vision import FlipPolicy, select_planar_solution, solve_planar_pose
 
 CAM = CameraIntrinsics(640, 480, 554.0, 554.0, 319.5, 239.5)
@@ -13,14 +13,13 @@ BOARD = HandBoardSpec((1, 2, 3, 4), 0.035, ((-0.0205, 0.0205), (0.0205, 0.0205),
 
 
 def _project(T, pts):
-    rvec, _ = cv2.Rodrigues(T[:3, :3])
-    uv, _ = cv2.projectPoints(pts, rvec, T[:3, 3], CAM.matrix, CAM.dist)
+    rvec, tvec = rvec_tvec(T)
+    uv, _ = cv2.projectPoints(pts, rvec, tvec, CAM.matrix, CAM.dist)
     return uv.reshape(-1, 2)
 
 
 def _rot(rx, ry):
-    R, _ = cv2.Rodrigues(np.array([rx, ry, 0.0]))
-    return R
+    return rotation_from_vector(np.array([rx, ry, 0.0]))
 
 
 @pytest.mark.parametrize("tilt", [(0.3, -0.2), (-0.5, 0.4), (0.1, 0.7)])
