@@ -1,10 +1,9 @@
 """Forward and inverse kinematics of the design arm (Pinocchio on the design MJCF).
 
 Frames: body (torso) frame = Pinocchio world; the hand frame is the design `hand` body. θ in rad,
-positions in m. IK is damped least squares on a weighted 6D pose error,
-dq = Jᵀ(JJᵀ + λ²I)⁻¹e, integrated with `pin.integrate` and clipped to the joint limits; it stops when
-the step is small. A 5-DOF arm cannot match every 6D pose: `success` means converged with a residual
-under the tolerances, not an exact match.
+positions in m. IK minimises the weighted 6D pose error log6(T_hand⁻¹ T_target) with pink (a `FrameTask` with
+per-axis costs, the joint limits as QP constraints: `stamp_task.differential_ik`). A 5-DOF arm cannot match
+every 6D pose: `success` means converged with a residual under the tolerances, not an exact match.
 """
 
 from __future__ import annotations
@@ -18,6 +17,7 @@ import pinocchio as pin
 from olfc.body import JOINT_NAMES
 from olfc.design import DESIGN_MJCF
 from olfc.errors import OlfcError
+from stamp_task.differential_ik import DEFAULT_QP_SOLVER, DifferentialIK
 
 __all__ = ["ArmKinematics", "IKConfig", "IKResult", "KinematicsError"]
 
@@ -28,18 +28,24 @@ class KinematicsError(OlfcError):
 
 @dataclass(frozen=True)
 class IKConfig:
-    """Damped least squares settings.
+    """6D pose IK settings.
 
-    weights: per-component weights of the pose error (vx, vy, vz [1/m·m], wx, wy, wz [1/rad]) in the hand frame;
-        the default trusts orientation (independent of link lengths) more than position.
-    damping: λ; step_tol: stop when ||dq|| < step_tol [rad]; max_iterations: cap.
-    position_tol [m], rotation_tol [rad]: residuals allowed for `success`.
+    weights: per-component costs of the pose error (vx, vy, vz [cost/m], wx, wy, wz [cost/rad]) in the hand frame
+        (pink's FrameTask position and orientation costs); the default trusts orientation (independent of link
+        lengths) more than position.
+    damping: Tikhonov weight μ [cost²/rad²] of the step; lm_damping: Levenberg-Marquardt weight ν [1/rad²] (the step
+    is damped by μ + ν‖We‖²); step_tol: stop when ||Δθ|| < step_tol [rad];
+    max_iterations: cap; limit_gain: fraction of the distance to a joint limit one step may cover;
+    solver: the qpsolvers backend. position_tol [m], rotation_tol [rad]: residuals allowed for `success`.
     """
 
     weights: tuple[float, ...] = (0.3, 0.3, 0.3, 1.0, 1.0, 1.0)
-    damping: float = 1e-3
+    damping: float = 1e-6
+    lm_damping: float = 0.1
     step_tol: float = 1e-7
     max_iterations: int = 200
+    limit_gain: float = 0.5
+    solver: str = DEFAULT_QP_SOLVER
     position_tol: float = 0.015
     rotation_tol: float = np.deg2rad(3.0)
 
@@ -72,6 +78,7 @@ class ArmKinematics:
         self.frame_id = self.model.getFrameId(frame)
         self.lower = self.model.lowerPositionLimit.copy()
         self.upper = self.model.upperPositionLimit.copy()
+        self._solvers: dict[IKConfig, DifferentialIK] = {}
 
     def __repr__(self) -> str:
         return f"ArmKinematics(frame={self.frame!r}, nq={self.model.nq})"
@@ -110,23 +117,26 @@ class ArmKinematics:
         if T_target.shape != (4, 4) or not np.isfinite(T_target).all():
             raise KinematicsError(f"T_target must be a finite 4x4 transform, got shape {T_target.shape}")
         W = np.asarray(cfg.weights, float)
-        q = np.clip(self._q(q0), self.lower, self.upper)
-        lam2 = cfg.damping**2
-        it = 0
-        for it in range(1, cfg.max_iterations + 1):  # noqa: B007 (it is used after the loop)
-            e = W * self.pose_error(q, T_target)
-            J = W[:, None] * self.pose_error_jacobian(q, T_target)
-            dq = -J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), e)
-            q_new = np.clip(pin.integrate(self.model, q, dq), self.lower, self.upper)
-            step = float(np.linalg.norm(q_new - q))
-            q = q_new
-            if step < cfg.step_tol:
-                break
-        e = self.pose_error(q, T_target)
+        if W.shape != (6,) or (W < 0).any():
+            raise KinematicsError(f"IKConfig.weights must be 6 costs >= 0, got {cfg.weights!r}")
+        if cfg not in self._solvers:
+            self._solvers[cfg] = DifferentialIK(
+                self.model,
+                self.frame,
+                tuple(W[:3]),
+                tuple(W[3:]),
+                cfg.damping,
+                cfg.lm_damping,
+                cfg.step_tol,
+                cfg.max_iterations,
+                cfg.limit_gain,
+                cfg.solver,
+            )
+        fixed = self._solvers[cfg].solve(self._q(q0), pin.SE3(T_target))
+        e = self.pose_error(fixed.q, T_target)
         pos, rot = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        converged = it < cfg.max_iterations
-        success = converged and pos <= cfg.position_tol and rot <= cfg.rotation_tol
-        return IKResult(q, float(np.linalg.norm(W * e)), it, success, pos, rot)
+        success = fixed.converged and pos <= cfg.position_tol and rot <= cfg.rotation_tol
+        return IKResult(fixed.q, float(np.linalg.norm(W * e)), fixed.iterations, success, pos, rot)
 
     def joint_std(self, q: np.ndarray, pose_std: np.ndarray, config: IKConfig | None = None) -> np.ndarray:
         """Predicted std [rad] (5,) of IK joint angles from pose noise `pose_std` (6,) [m, rad] at `q`.

@@ -7,9 +7,10 @@ x_place is the point on the paper `place_offset` (50 mm) from the marker centre 
 is `marker_thickness` thick above the paper). x_ref is `approach_height` (50 mm) above x_place.
 
 θ_ref solves five constraints with the design kinematics: the stamp face centre at the target point
-(3) and the stamp axis (hand +x, which points from the face up the handle) vertical (2), by damped
-least squares clipped to the joint limits. A target that cannot be met within tolerance is an
-`UnreachableTargetError`, raised before anything moves.
+(3) and the stamp axis (hand +x, which points from the face up the handle) vertical (2), with pink: a
+`FrameTask` on a `stamp_face` frame (the hand frame moved to the face centre) whose orientation cost is zero
+about the stamp axis, the joint limits as QP constraints (`stamp_task.differential_ik`). A target that
+cannot be met within tolerance is an `UnreachableTargetError`, raised before anything moves.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from calibration.transforms import rotation_about, rotation_between
 from olfc.errors import OlfcError
+from stamp_task.differential_ik import DEFAULT_QP_SOLVER, DifferentialIK
 from stamp_task.kinematics import ArmKinematics
 
 __all__ = [
@@ -91,6 +94,12 @@ class StampIK:
 
     `face_center_hand` [m] (3,) is the stamp face centre in the hand frame; the stamp axis is hand +x.
     `tilt` (rx, ry) [rad] asks for the axis tilted about body x then y (used for rocking).
+    Each iteration aims the face frame at the target point with its axis turned onto the desired one by the
+    smallest rotation, so the orientation error holds only the axis' tilt (cost `tilt_cost` [cost/rad] on the
+    two axes across the stamp axis, zero about it; position cost 1 [cost/m]; no Levenberg-Marquardt damping by
+    default: on `stamp-ik-compare`'s targets ν = 0.1 failed 56 of 200 single solves from random starts, ν = 0
+    31). When the solve from θ0 misses the tolerances, it is repeated from `restarts` postures drawn uniformly
+    within the joint limits (`restart_seed`, the same draws every call) and the best result is kept.
     """
 
     def __init__(
@@ -99,16 +108,30 @@ class StampIK:
         kinematics: ArmKinematics | None = None,
         position_tol: float = 1e-4,
         tilt_tol: float = np.deg2rad(0.1),
-        damping: float = 1e-3,
+        damping: float = 1e-6,
+        lm_damping: float = 0.0,
         max_iterations: int = 300,
+        tilt_cost: float = 1.0,
+        restarts: int = 6,
+        restart_seed: int = 0,
+        solver: str = DEFAULT_QP_SOLVER,
     ) -> None:
         self.kin = kinematics or ArmKinematics()
         self.face = np.asarray(face_center_hand, float)
         self.position_tol, self.tilt_tol = position_tol, tilt_tol
         self.damping, self.max_iterations = damping, max_iterations
+        self.restarts, self.restart_seed = restarts, restart_seed
+        model = pin.Model(self.kin.model)  # a copy with the face frame; the kinematics' model stays as designed
+        hand = model.frames[self.kin.frame_id]
+        placement = hand.placement * pin.SE3(np.eye(3), self.face)
+        model.addFrame(pin.Frame("stamp_face", hand.parentJoint, self.kin.frame_id, placement, pin.FrameType.OP_FRAME))
+        orientation_cost = (0.0, tilt_cost, tilt_cost)  # nothing about the stamp axis (hand x)
+        self.solver = DifferentialIK(
+            model, "stamp_face", 1.0, orientation_cost, damping, lm_damping, 1e-9, max_iterations, 0.5, solver
+        )
 
     def __repr__(self) -> str:
-        return f"StampIK(face_center_hand_mm={np.round(self.face * 1e3, 1).tolist()})"
+        return f"StampIK(face_center_hand_mm={np.round(self.face * 1e3, 1).tolist()}, restarts={self.restarts})"
 
     def face_pose(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(face centre [m] (3,), stamp axis unit vector (3,)) in the body frame at θ [rad]."""
@@ -119,9 +142,7 @@ class StampIK:
     def axis_for(tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """Desired stamp axis: +z tilted by rx about x, then ry about y [rad]."""
         rx, ry = tilt
-        Rx = pin.utils.rotate("x", rx)
-        Ry = pin.utils.rotate("y", ry)
-        return Ry @ Rx @ np.array([0.0, 0.0, 1.0])
+        return rotation_about("y", ry) @ rotation_about("x", rx) @ np.array([0.0, 0.0, 1.0])
 
     def _face_and_jacobians(self, theta: np.ndarray):
         """Face centre p [m] (3,), stamp axis a (3,) and their Jacobians ∂p/∂θ [m/rad], ∂a/∂θ [1/rad] (3, 5)."""
@@ -153,13 +174,23 @@ class StampIK:
         _, _, Jp, Ja = self._face_and_jacobians(np.asarray(theta, float))
         return np.vstack([Jp, Ja[:2]])
 
-    def _residual(self, theta: np.ndarray, x_target: np.ndarray, axis: np.ndarray):
-        p, a, Jp, Ja = self._face_and_jacobians(theta)
-        # Axis constraint: the two components of a orthogonal to the desired axis.
-        B = _orthonormal_complement(axis)
-        e = np.concatenate([p - x_target, B.T @ a])
-        Jac = np.vstack([Jp, B.T @ Ja])
-        return e, Jac, p, a
+    def _solve_from(self, q0: np.ndarray, x_target: np.ndarray, axis: np.ndarray) -> StampIKResult:
+        def aim(T_world_face: pin.SE3) -> pin.SE3:  # the face frame turned onto the axis, moved onto the point
+            return pin.SE3(rotation_between(T_world_face.rotation[:, 0], axis) @ T_world_face.rotation, x_target)
+
+        fixed = self.solver.solve(q0, aim)
+        p, a = self.face_pose(fixed.q)
+        lo, hi = self.kin.lower, self.kin.upper
+        return StampIKResult(
+            fixed.q,
+            float(np.linalg.norm(p - x_target)),
+            float(np.arccos(np.clip(a @ axis, -1.0, 1.0))),
+            fixed.iterations,
+            float(np.min(np.minimum(fixed.q - lo, hi - fixed.q))),
+        )
+
+    def _met(self, r: StampIKResult) -> bool:
+        return r.position_error <= self.position_tol and r.tilt <= self.tilt_tol
 
     def solve(
         self, x_target: np.ndarray, theta0: np.ndarray, tilt: tuple[float, float] = (0.0, 0.0), check: bool = True
@@ -172,33 +203,16 @@ class StampIK:
         if x_target.shape != (3,) or not np.isfinite(x_target).all():
             raise OlfcError(f"x_target must be 3 finite coordinates [m], got {x_target!r}")
         axis = self.axis_for(tilt)
-        lo, hi = self.kin.lower, self.kin.upper
-        best = None
-        for start in _starts(np.asarray(theta0, float), lo, hi):
-            q = start
-            it = 0
-            for it in range(1, self.max_iterations + 1):  # noqa: B007
-                e, Jac, _, _ = self._residual(q, x_target, axis)
-                dq = -Jac.T @ np.linalg.solve(Jac @ Jac.T + self.damping**2 * np.eye(5), e)
-                q_new = np.clip(q + dq, lo, hi)
-                step = float(np.linalg.norm(q_new - q))
-                q = q_new
-                if step < 1e-9:
+        best = self._solve_from(np.asarray(theta0, float), x_target, axis)
+        if not self._met(best) and self.restarts > 0:
+            rng = np.random.default_rng(self.restart_seed)
+            for q0 in rng.uniform(self.kin.lower, self.kin.upper, size=(self.restarts, len(self.kin.lower))):
+                r = self._solve_from(q0, x_target, axis)
+                if _score(r) < _score(best):
+                    best = r
+                if self._met(best):
                     break
-            _, _, p, a = self._residual(q, x_target, axis)
-            res = StampIKResult(
-                q,
-                float(np.linalg.norm(p - x_target)),
-                float(np.arccos(np.clip(a @ axis, -1.0, 1.0))),
-                it,
-                float(np.min(np.minimum(q - lo, hi - q))),
-            )
-            if best is None or _score(res) < _score(best):
-                best = res
-            if res.position_error <= self.position_tol and res.tilt <= self.tilt_tol:
-                break
-        assert best is not None
-        if check and (best.position_error > self.position_tol or best.tilt > self.tilt_tol):
+        if check and not self._met(best):
             raise UnreachableTargetError(
                 f"stamp target {np.round(x_target * 1e3, 1).tolist()} mm is unreachable within the joint limits: "
                 f"residual {best.position_error * 1e3:.1f} mm, axis tilt {np.rad2deg(best.tilt):.1f} deg"
@@ -208,19 +222,3 @@ class StampIK:
 
 def _score(r: StampIKResult) -> float:
     return r.position_error + 0.05 * r.tilt
-
-
-def _starts(theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """θ0 first, then fixed stamp-like postures [rad] (the face-down pose needs a bent elbow)."""
-    yield np.clip(theta0, lo, hi)
-    for deg in ([30, 0, -20, -100, 20], [40, -5, -30, -110, 40], [20, 10, -10, -90, 0]):
-        yield np.clip(np.deg2rad(deg), lo, hi)
-
-
-def _orthonormal_complement(axis: np.ndarray) -> np.ndarray:
-    """(3, 2) orthonormal basis of the plane orthogonal to the unit vector `axis`."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(axis, helper)
-    u /= np.linalg.norm(u)
-    v = np.cross(axis, u)
-    return np.column_stack([u, v])

@@ -44,7 +44,7 @@ def test_calibrate_and_estimate(tmp_path):
     assert est["valid_fraction"] > 0 and est["joint_error_deg_median"] < 5.0
     for tool in ("calibration", "estimate"):  # both tools write strict JSON with the run's provenance
         saved = json.loads((tmp_path / tool / "metrics.json").read_text(), parse_constant=_refuse)
-        assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
+        assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch", "pink", "daqp"}
 
 
 def test_render_arm_writes_a_picture(tmp_path):

@@ -34,6 +34,8 @@ PACKAGES = {
     "pin": "pin",
     "opencv": "opencv-python-headless",
     "torch": "torch",
+    "pink": "pin-pink",
+    "daqp": "daqp",
 }
 
 

@@ -25,7 +25,7 @@ def test_write_metrics_is_strict_json_with_provenance(tmp_path):
     assert saved["a"] is None and saved["b"] == [1.0, None, 3] and saved["c"] == [0, 1] and saved["ok"] is True
     assert "provenance" not in metrics
     p = saved["provenance"]
-    assert set(p["packages"]) == set(PACKAGES) == {"numpy", "mujoco", "pin", "opencv", "torch"}
+    assert set(p["packages"]) == set(PACKAGES) == {"numpy", "mujoco", "pin", "opencv", "torch", "pink", "daqp"}
     assert p["packages"]["numpy"] == np.__version__
     assert p["python"] and p["platform"]
     assert p["git_commit"] is None or len(p["git_commit"]) == 40

@@ -371,7 +371,7 @@ def test_short_end_to_end(tmp_path):
     cfg = TaskConfig(episodes=1, trials=2, approach_steps=3, descend_max_steps=4, occlude_fraction=0.2, saved_frames=2)
     m = run_task(cfg, tmp_path / "run", progress=False)
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch"}
+    assert set(saved["provenance"]["packages"]) == {"numpy", "mujoco", "pin", "opencv", "torch", "pink", "daqp"}
     for key in ("before", "after"):
         run = saved[key]
         curve = run["position_error_mm"]
