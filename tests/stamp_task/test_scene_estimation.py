@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from calibration.files import Calibration, HandBoardSpec, MarkerSpec
-from calibration.transforms import invert, rotation_about, transform_errors
+from calibration.transforms import invert, rotation_about, rotation_angle, transform_errors
 from olfc.geometric import GeometricModel
 from olfc.protocol import command_posture
 from olfc.sim import SimArmConfig, SimulatedArm
@@ -122,7 +122,7 @@ def test_gimbal_mount_puts_the_face_on_two_spring_hinges():
         command_posture(arm, geo, np.deg2rad(deg))
     assert arm.data.ncon == 0
     R = arm.data.xmat[hand].reshape(3, 3).T @ arm.data.xmat[plate].reshape(3, 3)
-    assert np.rad2deg(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 0.5
+    assert np.rad2deg(rotation_angle(R)) < 0.5
     rigid = SimulatedArm(SimArmConfig(), seed=0, extend=StampScene(SceneConfig(width=64, height=48)).extend)
     with pytest.raises(KeyError):
         rigid.model.body("stamp_face_plate")
