@@ -19,6 +19,8 @@ face centre from x_ref by the design kinematics at the measured θ.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from olfc.body import BodyState
@@ -45,8 +47,8 @@ class StampApproachEnv(MusculoskeletalArmEnv):
             `olfc.envs.MusculoskeletalArmEnv`.
     """
 
-    reset_options = ("body_seed",)
-    theta_source = "joint_sensors"
+    reset_options: ClassVar[tuple[str, ...]] = ("body_seed", "n_trial")
+    theta_source: ClassVar[str] = "joint_sensors"
 
     def __init__(
         self,

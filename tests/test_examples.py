@@ -56,5 +56,33 @@ def test_render_arm_writes_a_picture(tmp_path):
     assert image.shape == (120, 160, 3) and image.std() > 5  # not a blank frame
 
 
+def test_gym_episode_matches_olfc_experiment(tmp_path, capsys):
+    """BFC and the learned controller (band edge) driven through the Gymnasium environment give, trial by trial, the
+    errors `olfc-experiment benchmark` records on the same seeds, body and target: the learning episodes, and the
+    evaluation episodes of BFC and of the learned controller after learning (float tolerance)."""
+    import pytest
+
+    pytest.importorskip("gymnasium")
+    from olfc.experiments.cli import main as experiment
+
+    seeds = ["--seed", "1", "--body-seed", "1"]
+    sizes = ["--learn-episodes", "2", "--eval-starts", "2", "--trials", "3"]
+    target = "20,-40,20,-70,20"
+    out = tmp_path / "benchmark"
+    code = experiment(
+        ["benchmark", "--out", str(out), "--no-progress", "--body-seeds", "1", "--seed", "1", f"--targets={target}",
+         *sizes, "--oracle-starts", "0", "--moonshot-episodes", "1", "--pretrain-samples", "300",
+         "--pretrain-epochs", "1", "--cache-dir", str(tmp_path / "cache")]
+    )
+    assert code == 0
+    rows = json.loads((out / "metrics.json").read_text())["setups"][0]["controllers"]
+    env_path = _load("gym_episode.py")["main"]([*seeds, "--target-deg", target, *sizes])
+    assert "BFC episode 1: error per trial" in capsys.readouterr().out
+    np.testing.assert_allclose(env_path["BFC"], rows["BFC"]["raw_deg"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(env_path["learn"], rows["band_edge"]["learn_raw_deg"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(env_path["band_edge"], rows["band_edge"]["raw_deg"], rtol=0, atol=1e-9)
+    assert env_path["BFC"].shape == (2, 4) and env_path["learn"].shape == (2, 6)
+
+
 def _refuse(name):
     raise ValueError(f"not strict JSON: {name}")

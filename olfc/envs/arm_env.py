@@ -15,12 +15,14 @@ Bodies: a seeded `reset` builds a fresh simulated arm (body seed from the option
 seed = the reset's seed), so a seeded reset is reproducible; an unseeded `reset` keeps the body where the last
 episode left it, as the protocol's consecutive episodes on one body do. Options of `reset`: `body_seed` (int),
 `target_deg` (θ_ref [deg], n_joints; kept for later episodes), `start_deg` (θ_start [deg], n_joints; default drawn
-uniformly from the protocol's start box with the environment's generator).
+uniformly from the protocol's start box with the environment's generator), `n_trial` (steps before `truncated`, this
+episode only; e.g. the protocol's 5-trial learning episodes on the body of 10-trial evaluation episodes).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -70,9 +72,9 @@ class MusculoskeletalArmEnv(gym.Env):
         render_mode: None or "rgb_array" (a free camera beside the body; `width` × `height` [px]).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / ProtocolConfig().command_duration_s}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 1.0 / ProtocolConfig().command_duration_s}
     #: the options `reset` accepts
-    reset_options: tuple[str, ...] = ("body_seed", "target_deg", "start_deg")
+    reset_options: ClassVar[tuple[str, ...]] = ("body_seed", "target_deg", "start_deg", "n_trial")
 
     def __init__(
         self,
@@ -94,7 +96,8 @@ class MusculoskeletalArmEnv(gym.Env):
         if tolerance_deg is not None and not (np.isfinite(tolerance_deg) and tolerance_deg >= 0):
             raise ConfigError(f"tolerance_deg must be a finite angle >= 0 deg or None, got {tolerance_deg!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+            modes = self.metadata["render_modes"]
+            raise ConfigError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.tolerance_deg, self.render_mode, self.width, self.height = tolerance_deg, render_mode, width, height
         self.body_seed = _count("body_seed", body_seed, 0)
         self.body_config = dict(body_config or {})
@@ -142,7 +145,7 @@ class MusculoskeletalArmEnv(gym.Env):
         return self._command(self.geo.motor_lengths(self.theta_ref), 0)
 
     def _command(self, length_ref: np.ndarray, trial: int | None) -> BodyState:
-        """A feed-forward command clipped to the motor travel; a tension stop at `trial` (not None) stops the episode."""
+        """A feed-forward command clipped to the motor travel; a tension stop at `trial` (not None) ends the episode."""
         lo, hi = self.body.length_range.T
         try:
             return self.body.command(np.clip(length_ref, lo, hi), duration=self.protocol.command_duration_s)
@@ -173,6 +176,7 @@ class MusculoskeletalArmEnv(gym.Env):
         h = self.protocol.health
         self._health = None if h is None else BodyHealthMonitor(h, self.body.length_range)
         self._trial, self._stop = 0, None
+        self._episode_trials = _count("n_trial", options["n_trial"], 1) if "n_trial" in options else self.n_trial
         self._state = self._start_episode(options)
         return self._observation(), self._info(np.zeros(len(self.body.muscle_names)))
 
@@ -202,7 +206,7 @@ class MusculoskeletalArmEnv(gym.Env):
         error = self._error_rad()
         reached = self.tolerance_deg is not None and np.rad2deg(error) <= self.tolerance_deg
         terminated = bool(reached or self._stop is not None)
-        truncated = bool(not terminated and self._trial >= self.n_trial)
+        truncated = bool(not terminated and self._trial >= self._episode_trials)
         return self._observation(), -float(error), terminated, truncated, self._info(executed)
 
     def render(self):
