@@ -16,6 +16,7 @@ Both count as `limits_violated` every θ outside the joint limits. Times are wal
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from dataclasses import dataclass
@@ -26,6 +27,7 @@ import numpy as np
 from calibration.transforms import make_transform, rotation_from_vector
 from olfc.errors import OlfcError
 from olfc.experiments.harness import Run, join_negative_values
+from olfc.log import add_verbosity_options, apply_verbosity
 from stamp_task.ik_baseline import dls_pose_ik, dls_stamp_ik
 from stamp_task.kinematics import ArmKinematics, IKConfig
 from stamp_task.routine.approach import WAYPOINTS_DEG
@@ -33,6 +35,8 @@ from stamp_task.scene import SceneConfig
 from stamp_task.targets import StampIK, StampIKResult, stamp_targets
 
 __all__ = ["CompareConfig", "compare_main", "run_compare"]
+
+log = logging.getLogger(__name__)
 
 STAMP_SOLVERS = ("pink", "pink_single", "dls", "dls_single")
 POSE_SOLVERS = ("pink", "dls")
@@ -142,7 +146,7 @@ def _run_stamp(cfg: CompareConfig, kin: ArmKinematics, progress: bool) -> dict:
                 [r.iterations for r, _ in rows],
             )
             if progress:
-                print(f"stamp {kind:6s} {name:11s} failures {out[kind][name]['failures']:3d}", file=sys.stderr)
+                log.info("stamp %-6s %-11s failures %3d", kind, name, out[kind][name]["failures"])
     return out
 
 
@@ -182,7 +186,7 @@ def _run_pose(cfg: CompareConfig, kin: ArmKinematics, progress: bool) -> dict:
             joint = np.rad2deg([np.abs(r.q - qt).max() for r, _, qt in rows])
             out[kind][name]["joint_error_deg"] = {"median": np.median(joint), "p95": np.percentile(joint, 95)}
             if progress:
-                print(f"pose  {kind:6s} {name:11s} failures {out[kind][name]['failures']:3d}", file=sys.stderr)
+                log.info("pose  %-6s %-11s failures %3d", kind, name, out[kind][name]["failures"])
     return out
 
 
@@ -225,7 +229,9 @@ def compare_main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise-mm", type=float, default=d.noise_mm, help="pose target noise std [mm] (default 2)")
     p.add_argument("--noise-deg", type=float, default=d.noise_deg, help="pose target noise std [deg] (default 1)")
     p.add_argument("--no-progress", action="store_true", help="print no per-cell lines")
+    add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    apply_verbosity(args)
     try:
         config = CompareConfig(
             n_targets=args.n_targets,
@@ -235,7 +241,7 @@ def compare_main(argv: list[str] | None = None) -> int:
             noise_deg=args.noise_deg,
         )
     except OlfcError as exc:
-        print(f"stamp-ik-compare: error: {exc}", file=sys.stderr)
+        log.error("stamp-ik-compare: error: %s", exc)
         return 2
     metrics = run_compare(config, args.out, progress=not args.no_progress)
     print(table(metrics))
