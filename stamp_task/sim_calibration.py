@@ -1,5 +1,8 @@
 """`stamp-calibrate --out DIR`: calibrate the simulated head camera and the hand board, write calibration.json.
 
+With `--record DIR` the run also writes its images and poses as a recording; with `--images DIR --poses FILE`
+it calibrates from such a recording instead (`stamp_task.recorded_calibration`).
+
 The simulated calibration run: it builds the stamp scene to produce images and poses, hands them to the
 procedures of `calibration` (which know no scene, so the same procedures serve a real camera), and compares the
 result with ground truth in metrics.json.
@@ -84,13 +87,24 @@ def _board_in_front(T_world_cam: np.ndarray, target, dist: float, u: float, v: f
     return make_transform(R, center_world - R @ np.array([sx / 2.0, sy / 2.0, 0.0]))
 
 
-def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = True) -> dict:
+def run_calibration(
+    config: CalibrateConfig, out_dir: Path, progress: bool = True, record_dir: Path | None = None
+) -> dict:
     """Calibrate in simulation; writes calibration.json and metrics.json into `out_dir`, returns the metrics.
-    `progress`: show progress bars."""
+    `progress`: show progress bars. `record_dir`: also write the ChArUco views, the image at every commanded
+    hand-board posture, its poses file and ground truth there (`stamp_task.recorder`)."""
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.kinematics import ArmKinematics
+    from stamp_task.recorder import Recorder
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
-    from stamp_task.truth import true_intrinsics, true_T_body_camera, true_T_world_body
+    from stamp_task.truth import (
+        design_T_hand_board,
+        true_intrinsics,
+        true_site_pose,
+        true_T_body_camera,
+        true_T_world_body,
+        true_upper_arm_length_error,
+    )
     from stamp_task.vision import MarkerTracker, SceneCamera
 
     record = Run("stamp-calibrate", config, out_dir)
@@ -114,6 +128,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
         scene_cfg.camera_pos,
     )
     T_world_cam_design = T_world_body @ T_body_cam_design
+    recorder = None if record_dir is None else Recorder(record_dir)
     t0 = time.perf_counter()
 
     # 1. Intrinsics: ChArUco views at random distances, offsets and tilts.
@@ -123,7 +138,10 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
         tilt = np.array([rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.3)])
         T = _board_in_front(T_world_cam_design, target, dist, rng.uniform(-0.25, 0.25), rng.uniform(-0.2, 0.2), tilt)
         scene.set_charuco_pose(model, data, T)
-        views.append(target.detect(camera.render(data)))
+        image = camera.render(data)
+        views.append(target.detect(image))
+        if recorder is not None:
+            recorder.add_charuco(image)
     intr = calibrate_intrinsics(views, config.width, config.height)
 
     # 2. Camera pose from the board at three known jig poses in the body frame.
@@ -158,7 +176,7 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
     from olfc.geometric import GeometricModel
 
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
-    hands, boards, attempts = [], [], 0
+    hands, boards, true_boards, true_thetas, attempts = [], [], [], [], 0
     bar = tqdm(total=config.postures, desc="hand-board postures", leave=False, disable=not progress)
     while len(hands) < config.postures and attempts < 5 * config.postures:
         attempts += 1
@@ -167,10 +185,16 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
             state = command_posture(arm, geo, theta_cmd)
         except OlfcError:
             continue
-        frame = tracker.observe(camera.render(data))
+        image = camera.render(data)
+        T_body_board_true = invert(T_world_body) @ true_site_pose(model, data)
+        if recorder is not None:
+            recorder.add_pose(image, state, arm.true_theta(), T_body_board_true)
+        frame = tracker.observe(image)
         tracker.T_camera_board_prev = None
         if not frame.board.observed or state.theta is None:
             continue
+        true_boards.append(T_body_board_true)
+        true_thetas.append(arm.true_theta())
         hands.append(kin.fk(state.theta))
         boards.append(ext.T_body_camera @ frame.board.T_camera_board)
         bar.update(1)
@@ -187,8 +211,22 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
 
     # Ground truth (simulation only): metrics.
     truth = true_intrinsics(model, config.width, config.height)
+    if recorder is not None:
+        recorder.write(
+            arm.zero_posture_lengths(),
+            truth,
+            true_T_body_camera(model, data),
+            scene_cfg.T_hand_board,
+            {
+                "tool": "stamp-calibrate",
+                "seed": config.seed,
+                "body_seed": config.body_seed,
+                "upper_arm_length_error_mm": true_upper_arm_length_error(model) * 1e3,
+            },
+        )
     ep, er = transform_errors(ext.T_body_camera, true_T_body_camera(model, data))
     hp, hr = transform_errors(hb.T_hand_board, scene_cfg.T_hand_board)
+    dp, dr = transform_errors(hb.T_hand_board, design_T_hand_board([kin.fk(t) for t in true_thetas], true_boards))
     metrics = {
         "intrinsics": {
             "views_used": intr.n_views,
@@ -215,6 +253,8 @@ def run_calibration(config: CalibrateConfig, out_dir: Path, progress: bool = Tru
             "spread_deg": float(np.rad2deg(hb.spread_rotation)),
             "position_error_mm": hp * 1e3,
             "rotation_error_deg": float(np.rad2deg(hr)),
+            "design_fk_position_error_mm": dp * 1e3,
+            "design_fk_rotation_error_deg": float(np.rad2deg(dr)),
         },
         "wall_s": time.perf_counter() - t0,
     }
@@ -232,22 +272,68 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
     p.add_argument("--views", type=int, default=15, help="ChArUco views for the intrinsics (default 15, >= 10)")
     p.add_argument("--postures", type=int, default=30, help="arm postures for the hand-board offset (default 30)")
+    p.add_argument(
+        "--record", type=Path, default=None, help="also write the rendered images, poses.json and truth.json here"
+    )
+    p.add_argument(
+        "--images", type=Path, default=None, help="calibrate from this folder of recorded images (with --poses)"
+    )
+    p.add_argument("--poses", type=Path, default=None, help="poses file of --images: joint angles per image")
+    p.add_argument(
+        "--intrinsics", type=Path, default=None, help="with --images: take the camera of this calibration.json"
+    )
+    p.add_argument(
+        "--min-detected",
+        type=float,
+        default=0.25,
+        help="with --images: fewest fraction of pose images that must show the board (default 0.25)",
+    )
+    p.add_argument("--export-camera-info", type=Path, default=None, help="also write the intrinsics as ROS YAML")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
     return p
 
 
+def _check_modes(args: argparse.Namespace) -> None:
+    """Option combinations of the two modes (simulated jig, recorded data); `CalibrationError` if they clash."""
+    if (args.images is None) != (args.poses is None):
+        raise CalibrationError("--images and --poses go together")
+    if args.images is not None and args.record is not None:
+        raise CalibrationError("--record writes a simulated recording; it cannot be combined with --images")
+    if args.images is None and args.intrinsics is not None:
+        raise CalibrationError("--intrinsics is for --images (the simulated run calibrates its own)")
+    for option, path in (("--record", args.record), ("--export-camera-info", args.export_camera_info)):
+        if path is not None:
+            prepare_dir(path if option == "--record" else path.parent, option)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console entry point: exit 0 done, 1 the calibration failed (reason on stderr and in metrics.json),
-    2 bad input (one-line error before any work)."""
+    2 bad input (one-line error: before any work, or a corrupt or mismatched recording)."""
+    from calibration.camera_info import write_camera_info
+    from calibration.files import load_calibration
+    from calibration.recording import RecordingError
+    from stamp_task.recorded_calibration import RecordedCalibrateConfig, run_recorded_calibration
+
     args = build_parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
-        config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
+        _check_modes(args)
+        if args.images is None:
+            config = CalibrateConfig(args.seed, args.body_seed, args.width, args.height, args.views, args.postures)
+        else:
+            config = RecordedCalibrateConfig(args.images, args.poses, args.intrinsics, args.min_detected)
         prepare_dir(args.out, "--out")
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-calibrate: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _one_line_error(exc)
     try:
-        m = run_calibration(config, args.out, progress=not args.no_progress)
+        if args.images is None:
+            m = run_calibration(config, args.out, progress=not args.no_progress, record_dir=args.record)
+        else:
+            m = run_recorded_calibration(config, args.out, progress=not args.no_progress)
+        if args.export_camera_info is not None:
+            write_camera_info(args.export_camera_info, load_calibration(args.out / "calibration.json").camera)
+    except RecordingError as exc:
+        write_status(args.out, "failed", str(exc))
+        return _one_line_error(exc)
     except (OlfcError, ValueError, OSError) as exc:
         print(f"stamp-calibrate: failed: {exc}", file=sys.stderr)
         try:
@@ -256,15 +342,38 @@ def main(argv: list[str] | None = None) -> int:
             print(f"stamp-calibrate: {write_exc}", file=sys.stderr)
         return EXIT_FAILED
     write_status(args.out, "done")
+    print(_summary(m) + f" -> {args.out / 'calibration.json'}")
+    return 0
+
+
+def _one_line_error(exc: Exception) -> int:
+    print("stamp-calibrate: error: " + " ".join(str(exc).split()), file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _summary(m: dict) -> str:
+    """The one-line summary of a run's metrics (errors against ground truth where there is one)."""
+    if m.get("method") == "recorded hand-eye":
+        h = m["hand_eye"]
+        line = f"hand-eye on {h['postures_used']} of {h['pose_images']} images (rms {h['reprojection_rms_px']:.2f} px)"
+        t = m.get("truth")
+        if t:
+            line += (
+                f"; camera pose {t['camera_position_error_mm']:.2f} mm / {t['camera_rotation_error_deg']:.3f} deg; "
+                f"hand board {t['hand_board_position_error_mm']:.2f} mm / {t['hand_board_rotation_error_deg']:.3f} deg "
+                f"({t['hand_board_design_fk_position_error_mm']:.2f} mm / "
+                f"{t['hand_board_design_fk_rotation_error_deg']:.3f} deg vs the best design-model offset)"
+            )
+        return line
     i, e, h = m["intrinsics"], m["extrinsics"], m["hand_marker"]
-    print(
+    return (
         f"intrinsics: fx {i['fx_rel_error'] * 100:.3f} %, fy {i['fy_rel_error'] * 100:.3f} %, "
         f"cx {i['cx_error_px']:.2f} px, cy {i['cy_error_px']:.2f} px (rms {i['reprojection_rms_px']:.3f} px); "
         f"camera pose {e['position_error_mm']:.2f} mm / {e['rotation_error_deg']:.3f} deg; "
-        f"hand board {h['position_error_mm']:.2f} mm / {h['rotation_error_deg']:.3f} deg"
-        f" -> {args.out / 'calibration.json'}"
+        f"hand board {h['position_error_mm']:.2f} mm / {h['rotation_error_deg']:.3f} deg "
+        f"({h['design_fk_position_error_mm']:.2f} mm / {h['design_fk_rotation_error_deg']:.3f} deg vs the best "
+        "design-model offset)"
     )
-    return 0
 
 
 if __name__ == "__main__":

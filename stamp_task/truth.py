@@ -11,10 +11,18 @@ import mujoco
 import numpy as np
 
 from calibration.files import CameraIntrinsics
-from calibration.transforms import invert, make_transform
+from calibration.transforms import invert, make_transform, mean_transform
 from stamp_task.scene import CAMERA_NAME, HAND_BOARD_NAME
 
-__all__ = ["true_T_body_camera", "true_T_world_body", "true_T_world_camera", "true_intrinsics", "true_site_pose"]
+__all__ = [
+    "design_T_hand_board",
+    "true_T_body_camera",
+    "true_T_world_body",
+    "true_T_world_camera",
+    "true_intrinsics",
+    "true_site_pose",
+    "true_upper_arm_length_error",
+]
 
 _CV_FROM_MJ = np.diag([1.0, -1.0, -1.0])
 
@@ -47,3 +55,20 @@ def true_site_pose(model: mujoco.MjModel, data: mujoco.MjData, site: str = HAND_
     """World pose (4, 4) of a site (default: the hand board frame; also `DESK_MARKER_SITE`)."""
     sid = model.site(site).id
     return make_transform(data.site_xmat[sid].reshape(3, 3), data.site_xpos[sid])
+
+
+def design_T_hand_board(T_body_hands_design: list[np.ndarray], T_body_boards_true: list[np.ndarray]) -> np.ndarray:
+    """The hand-board offset (4, 4) [m] that best maps the design model's hand poses at the true joint angles onto
+    the true board poses (chordal mean of T_body_hand⁻¹ · T_body_board): the best any calibration on the design
+    model can find. It differs from the board's mount in the true hand by the body's link-length errors."""
+    if not T_body_hands_design:
+        raise ValueError("need at least one posture")
+    return mean_transform([invert(H) @ B for H, B in zip(T_body_hands_design, T_body_boards_true, strict=True)])
+
+
+def true_upper_arm_length_error(model: mujoco.MjModel) -> float:
+    """How much longer [m] the true upper arm (shoulder to elbow) is than the design's."""
+    from olfc.design import DESIGN_MJCF
+
+    design = mujoco.MjModel.from_xml_path(str(DESIGN_MJCF))
+    return float(design.body("elbow_pitch_link").pos[2] - model.body("elbow_pitch_link").pos[2])
