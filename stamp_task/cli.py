@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
@@ -84,34 +83,43 @@ class EstimateConfig:
 
 
 def run_estimation(
-    config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None, progress: bool = True
+    config: EstimateConfig,
+    out_dir: Path,
+    calibration_file: Path | None = None,
+    progress: bool = True,
+    record_dir: Path | None = None,
 ) -> dict:
     """Random postures with joint sensors off; θ_est vs ground truth; writes metrics.json, plots, frames.
-    `progress`: show progress bars."""
-    import cv2
-    import matplotlib
+    `progress`: show progress bars. `record_dir`: also write each commanded posture's image, the poses file (muscle
+    lengths and tensions), ground truth and the calibration used there (`stamp_task.recorder`)."""
+    import shutil
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import cv2
 
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
+    from stamp_task.estimation_report import frame_row, plot_joint_errors, summarize
+    from stamp_task.recorder import Recorder
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
+    from stamp_task.truth import true_intrinsics, true_T_body_camera
     from stamp_task.vision import MarkerTracker, SceneCamera
 
     record = Run("stamp-estimate", config, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file, progress)
-    scene = StampScene(SceneConfig(width=config.width, height=config.height))
+    scene_cfg = SceneConfig(width=config.width, height=config.height)
+    scene = StampScene(scene_cfg)
     arm = SimulatedArm(
         SimArmConfig(body_seed=config.body_seed, joint_sensors=False), seed=config.seed, extend=scene.extend
     )
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
     camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
     estimator = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits)
+    recorder = None if record_dir is None else Recorder(record_dir)
     rng = np.random.default_rng(config.seed)
-    rows, frame_ms, render_ms, detect_ms, ik_ms, saved = [], [], [], [], [], 0
+    rows, saved = [], 0
+    timings: dict[str, list[float]] = {"frame": [], "render": [], "detect": [], "ik": []}
     for k in tqdm(range(config.postures), desc="postures", leave=False, disable=not progress):
         theta_cmd = np.deg2rad(rng.uniform(POSTURE_BOX_DEG[:, 0], POSTURE_BOX_DEG[:, 1]))
         try:
@@ -125,105 +133,91 @@ def run_estimation(
         t1 = time.perf_counter()
         est = estimator.estimate(image, state)
         t2 = time.perf_counter()
-        frame_ms.append((t2 - t0) * 1e3)
-        render_ms.append((t1 - t0) * 1e3)
-        detect_ms.append(est.detect_s * 1e3)
-        ik_ms.append(est.ik_s * 1e3)
-        truth = arm.true_theta()
-        err = None if est.theta is None else np.rad2deg(np.abs(est.theta - truth))
-        rows.append(
-            {
-                "index": k,
-                "commanded": True,
-                "observed": est.frame.board.observed,
-                "valid": est.valid,
-                "reason": est.reason,
-                "theta_true_deg": np.rad2deg(truth).tolist(),
-                "theta_est_deg": None if est.theta is None else np.rad2deg(est.theta).tolist(),
-                "theta_init_deg": np.rad2deg(est.theta_init).tolist(),
-                "error_deg": None if err is None else err.tolist(),
-                "init_error_deg": np.rad2deg(np.abs(est.theta_init - truth)).tolist(),
-            }
-        )
+        for name, value in zip(timings, ((t2 - t0), (t1 - t0), est.detect_s, est.ik_s), strict=True):
+            timings[name].append(value * 1e3)
+        rows.append(frame_row(k, est, arm.true_theta()))
+        if recorder is not None:
+            recorder.add_pose(image, state, arm.true_theta())
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
             img = estimator.tracker.draw(image, est.frame)
             cv2.imwrite(str(out_dir / f"frame_{k:03d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
             saved += 1
+    if recorder is not None:
+        recorder.write(
+            arm.zero_posture_lengths(),
+            true_intrinsics(arm.model, config.width, config.height),
+            true_T_body_camera(arm.model, arm.data),
+            scene_cfg.T_hand_board,
+            {"tool": "stamp-estimate", "seed": config.seed, "body_seed": config.body_seed},
+        )
+        shutil.copyfile(calibration_file, recorder.out_dir / "calibration.json")
     camera.close()
-    done = [r for r in rows if r.get("commanded")]
-    valid = [r for r in done if r["valid"]]
-    errs = np.array([r["error_deg"] for r in valid]).reshape(-1, 5)
-    init_errs = np.array([r["init_error_deg"] for r in done]).reshape(-1, 5)
-    observed_errs = np.array([r["error_deg"] for r in done if r["error_deg"] is not None]).reshape(-1, 5)
-
-    def stat(a: np.ndarray, f) -> float | None:
-        return float(f(a)) if a.size else None
-
-    metrics = {
-        "calibration_file": str(calibration_file),
-        "postures": config.postures,
-        "commanded": len(done),
-        "observed_fraction": sum(r["observed"] for r in done) / max(1, len(done)),
-        "valid_fraction": len(valid) / max(1, len(done)),
-        "joint_error_deg_median": stat(errs, np.median),
-        "joint_error_deg_p95": stat(errs, lambda a: np.percentile(a, 95)),
-        "joint_error_deg_median_per_joint": dict(zip(JOINT_NAMES, np.median(errs, axis=0).tolist(), strict=True))
-        if errs.size
-        else None,
-        "joint_error_deg_p95_per_joint": dict(zip(JOINT_NAMES, np.percentile(errs, 95, axis=0).tolist(), strict=True))
-        if errs.size
-        else None,
-        "max_valid_error_deg": stat(errs, np.max),
-        "max_observed_error_deg": stat(observed_errs, np.max),
-        "invalid_over_10deg": int(np.sum(observed_errs.max(axis=1) > 10.0)) if observed_errs.size else 0,
-        "init_error_deg_median": stat(init_errs, np.median),
-        "frame_ms_median": stat(np.array(frame_ms), np.median),
-        "render_ms_median": stat(np.array(render_ms), np.median),
-        "detect_ms_median": stat(np.array(detect_ms), np.median),
-        "ik_ms_median": stat(np.array(ik_ms), np.median),
-        "frames": rows,
-    }
+    metrics = {"calibration_file": str(calibration_file), "postures": config.postures, **summarize(rows, timings)}
     metrics = record.write(metrics)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    if errs.size:
-        axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
-        axes[1].boxplot([errs[:, j] for j in range(5)])
-        axes[1].set_xticks(range(1, 6), list(JOINT_NAMES))
-    axes[0].set(xlabel="joint error [deg]", ylabel="count", title=f"valid frames: {len(valid)}/{len(done)}")
-    axes[1].set(ylabel="|θ_est − θ_true| [deg]", title="per-joint error (valid frames)")
-    fig.tight_layout()
-    fig.savefig(out_dir / "joint_errors.png", dpi=100)
-    plt.close(fig)
+    plot_joint_errors(rows, out_dir / "joint_errors.png")
     return metrics
 
 
 def estimate_main(argv: list[str] | None = None) -> int:
     """`stamp-estimate`: exit 0 done, 1 failed (no valid frame, or an error during the run; the reason on stderr
-    and in metrics.json), 2 bad input (one-line error before any work)."""
+    and in metrics.json), 2 bad input (one-line error before any work, or a corrupt or mismatched recording)."""
+    from calibration.files import load_calibration
+    from calibration.recording import RecordingError
+    from stamp_task.recorded_estimation import RecordedEstimateConfig, run_recorded_estimation
+
     p = argparse.ArgumentParser(prog="stamp-estimate", description="Vision-only joint estimation over random postures.")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the postures (default 0)")
     p.add_argument("--body-seed", type=int, default=0, help="seed of the body's manufacturing errors (default 0)")
     p.add_argument(
-        "--calibration", type=Path, default=None, help="calibration.json (default: calibrate into OUT first)"
+        "--calibration",
+        type=Path,
+        default=None,
+        help="calibration.json (default: calibrate into OUT first; with --images: IMAGES/calibration.json)",
     )
     p.add_argument("--postures", type=int, default=40, help="number of random postures (default 40)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    p.add_argument("--record", type=Path, default=None, help="also write the images, poses.json and truth.json here")
+    p.add_argument("--images", type=Path, default=None, help="estimate on this folder of recorded images instead")
+    p.add_argument("--lengths", type=Path, default=None, help="poses file of --images: muscle lengths per image")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    recorded = args.images is not None or args.lengths is not None
     try:
-        cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
-        _preflight(cfg, args.out, args.calibration)
+        if recorded:
+            if args.images is None or args.lengths is None:
+                raise OlfcError("--images and --lengths go together")
+            if args.record is not None:
+                raise OlfcError("--record writes a simulated recording; it cannot be combined with --images")
+            calibration = args.calibration or args.images / "calibration.json"
+            if not calibration.is_file():
+                raise OlfcError(f"no calibration file {str(calibration)!r}: give --calibration FILE")
+            cfg = RecordedEstimateConfig(args.images, args.lengths, calibration)
+            prepare_dir(args.out, "--out")
+            load_calibration(calibration)
+        else:
+            cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
+            _preflight(cfg, args.out, args.calibration)
+            if args.record is not None:
+                prepare_dir(args.record, "--record")
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-estimate: error: {exc}", file=sys.stderr)
+        print("stamp-estimate: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress)
+        if recorded:
+            m = run_recorded_estimation(cfg, args.out, progress=not args.no_progress)
+        else:
+            m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress, record_dir=args.record)
+    except RecordingError as exc:
+        write_status(args.out, "failed", str(exc))
+        print("stamp-estimate: error: " + " ".join(str(exc).split()), file=sys.stderr)
+        return EXIT_BAD_INPUT
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-estimate", args.out, exc)
     if m["commanded"] == 0 or m["valid_fraction"] == 0:
-        reason = f"no valid frame in {m['commanded']} commanded postures (of {m['postures']})"
+        what = "images" if recorded else f"commanded postures (of {m['postures']})"
+        reason = f"no valid frame in {m['commanded']} {what}"
         print(f"stamp-estimate: failed: {reason}", file=sys.stderr)
         write_status(args.out, "failed", reason)
         return EXIT_FAILED
@@ -233,9 +227,10 @@ def estimate_main(argv: list[str] | None = None) -> int:
         return "n/a" if x is None else f"{x:.2f}"
 
     print(
-        f"valid {m['valid_fraction'] * 100:.0f} % of {m['commanded']} postures; joint error median "
-        f"{fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, max valid "
-        f"{fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms -> {args.out / 'metrics.json'}"
+        f"valid {m['valid_fraction'] * 100:.0f} % of {m['commanded']} {'images' if recorded else 'postures'}; "
+        f"joint error median {fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, "
+        f"max valid {fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms "
+        f"-> {args.out / 'metrics.json'}"
     )
     return 0
 

@@ -1,0 +1,92 @@
+"""What `stamp-estimate` reports, live or on recorded images: one row per frame, the summary, the error plot.
+
+Errors are |θ_est − θ_true| [deg] per joint, where ground truth exists (simulation, or a recording's truth.json).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from olfc.body import JOINT_NAMES
+from stamp_task.estimation import JointEstimate
+
+__all__ = ["frame_row", "plot_joint_errors", "summarize"]
+
+
+def frame_row(index: int, est: JointEstimate, theta_true: np.ndarray | None, image: str | None = None) -> dict:
+    """The metrics row of one estimated frame (angles in deg; errors only with `theta_true` [rad])."""
+    err = None if est.theta is None or theta_true is None else np.rad2deg(np.abs(est.theta - theta_true))
+    row = {"index": index} if image is None else {"index": index, "image": image}
+    row.update(
+        {
+            "commanded": True,
+            "observed": est.frame.board.observed,
+            "valid": est.valid,
+            "reason": est.reason,
+            "theta_true_deg": None if theta_true is None else np.rad2deg(theta_true).tolist(),
+            "theta_est_deg": None if est.theta is None else np.rad2deg(est.theta).tolist(),
+            "theta_init_deg": np.rad2deg(est.theta_init).tolist(),
+            "error_deg": None if err is None else err.tolist(),
+            "init_error_deg": None if theta_true is None else np.rad2deg(np.abs(est.theta_init - theta_true)).tolist(),
+        }
+    )
+    return row
+
+
+def _stat(a: np.ndarray, f) -> float | None:
+    return float(f(a)) if a.size else None
+
+
+def summarize(rows: list[dict], timings_ms: dict[str, list[float]]) -> dict:
+    """Fractions observed / valid, error statistics [deg] over valid frames (overall and per joint), the
+    muscle-length guess's median error, median timings (`timings_ms`: name → per-frame values [ms]) and the rows."""
+    done = [r for r in rows if r.get("commanded")]
+    valid = [r for r in done if r["valid"]]
+    errs = np.array([r["error_deg"] for r in valid if r["error_deg"] is not None]).reshape(-1, 5)
+    init_errs = np.array([r["init_error_deg"] for r in done if r["init_error_deg"] is not None]).reshape(-1, 5)
+    observed_errs = np.array([r["error_deg"] for r in done if r["error_deg"] is not None]).reshape(-1, 5)
+    out = {
+        "commanded": len(done),
+        "observed_fraction": sum(r["observed"] for r in done) / max(1, len(done)),
+        "valid_fraction": len(valid) / max(1, len(done)),
+        "joint_error_deg_median": _stat(errs, np.median),
+        "joint_error_deg_p95": _stat(errs, lambda a: np.percentile(a, 95)),
+        "joint_error_deg_median_per_joint": dict(zip(JOINT_NAMES, np.median(errs, axis=0).tolist(), strict=True))
+        if errs.size
+        else None,
+        "joint_error_deg_p95_per_joint": dict(zip(JOINT_NAMES, np.percentile(errs, 95, axis=0).tolist(), strict=True))
+        if errs.size
+        else None,
+        "max_valid_error_deg": _stat(errs, np.max),
+        "max_observed_error_deg": _stat(observed_errs, np.max),
+        "invalid_over_10deg": int(np.sum(observed_errs.max(axis=1) > 10.0)) if observed_errs.size else 0,
+        "init_error_deg_median": _stat(init_errs, np.median),
+    }
+    for name, values in timings_ms.items():
+        out[f"{name}_ms_median"] = _stat(np.array(values), np.median)
+    out["frames"] = rows
+    return out
+
+
+def plot_joint_errors(rows: list[dict], path: Path) -> None:
+    """Histogram and per-joint box plot of the valid frames' errors [deg] (empty axes without ground truth)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    done = [r for r in rows if r.get("commanded")]
+    valid = [r for r in done if r["valid"]]
+    errs = np.array([r["error_deg"] for r in valid if r["error_deg"] is not None]).reshape(-1, 5)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    if errs.size:
+        axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
+        axes[1].boxplot([errs[:, j] for j in range(5)])
+        axes[1].set_xticks(range(1, 6), list(JOINT_NAMES))
+    axes[0].set(xlabel="joint error [deg]", ylabel="count", title=f"valid frames: {len(valid)}/{len(done)}")
+    axes[1].set(ylabel="|θ_est − θ_true| [deg]", title="per-joint error (valid frames)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
