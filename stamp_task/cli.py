@@ -208,7 +208,8 @@ def estimate_main(argv: list[str] | None = None) -> int:
         if recorded:
             m = run_recorded_estimation(cfg, args.out, progress=not args.no_progress)
         else:
-            m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress, record_dir=args.record)
+            record = {} if args.record is None else {"record_dir": args.record}
+            m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress, **record)
     except RecordingError as exc:
         write_status(args.out, "failed", str(exc))
         print("stamp-estimate: error: " + " ".join(str(exc).split()), file=sys.stderr)

@@ -326,7 +326,8 @@ def main(argv: list[str] | None = None) -> int:
         return _one_line_error(exc)
     try:
         if args.images is None:
-            m = run_calibration(config, args.out, progress=not args.no_progress, record_dir=args.record)
+            record = {} if args.record is None else {"record_dir": args.record}
+            m = run_calibration(config, args.out, progress=not args.no_progress, **record)
         else:
             m = run_recorded_calibration(config, args.out, progress=not args.no_progress)
         if args.export_camera_info is not None:
