@@ -128,6 +128,11 @@ def run_recorded_calibration(config: RecordedCalibrateConfig, out_dir: Path, pro
             raise RecordingError(f"no ChArUco views (charuco_*.png) in {str(config.images)!r} and no --intrinsics")
         bar = tqdm(views_paths, desc="ChArUco views", leave=False, disable=not progress)
         views = [charuco.detect(images[p]) for p in bar]
+        if sum(v is not None for v in views) < 10:
+            raise RecordingError(
+                f"ChArUco board {charuco} found in {sum(v is not None for v in views)} of {len(views)} charuco_* "
+                "images, need 10 (or give --intrinsics)"
+            )
         intr = calibrate_intrinsics(views, width, height)
         camera = intr.camera
         intrinsics = {"source": "charuco", "views": len(views_paths), "views_used": intr.n_views}
