@@ -187,14 +187,14 @@ def run_calibration(
             continue
         image = camera.render(data)
         T_body_board_true = invert(T_world_body) @ true_site_pose(model, data)
+        true_boards.append(T_body_board_true)  # every commanded posture: the same reference as a recording's
+        true_thetas.append(arm.true_theta())
         if recorder is not None:
             recorder.add_pose(image, state, arm.true_theta(), T_body_board_true)
         frame = tracker.observe(image)
         tracker.T_camera_board_prev = None
         if not frame.board.observed or state.theta is None:
             continue
-        true_boards.append(T_body_board_true)
-        true_thetas.append(arm.true_theta())
         hands.append(kin.fk(state.theta))
         boards.append(ext.T_body_camera @ frame.board.T_camera_board)
         bar.update(1)
