@@ -208,7 +208,19 @@ _ONE_ARM_NAMES = {"JOINT_NAMES", "MUSCLE_NAMES", "JOINT_LIMITS_DEG", "N_JOINTS",
 #: The default design's sizes: 5 joints, 10 muscles, and the Type B / JMM widths 15 and 25 they make.
 _ONE_ARM_SIZES = {5, 10, 15, 25}
 #: Calls whose integer arguments are array sizes (shape constructors, ranges over joints or muscles).
-_SHAPE_CALLS = {"zeros", "ones", "full", "empty", "eye", "identity", "arange", "range", "broadcast_to", "ScaledMLP"}
+_SHAPE_CALLS = {
+    "zeros",
+    "ones",
+    "full",
+    "empty",
+    "eye",
+    "identity",
+    "arange",
+    "range",
+    "broadcast_to",
+    "reshape",
+    "ScaledMLP",
+}
 
 
 def _sizes_in(node: ast.AST) -> list[int]:
