@@ -68,7 +68,7 @@ class FeedbackController(ABC):
     Attributes:
         design: the design the controller's models belong to (None: the default design); subclasses set it
             from their model.
-        joint_limits: limits θ_ref is checked against [rad], (n_joints, 2): the design's.
+        joint_limits: limits θ_ref is checked against [rad], (n_joints, 2): the design's unless set.
     """
 
     name: str = "controller"
@@ -76,7 +76,12 @@ class FeedbackController(ABC):
 
     @property
     def joint_limits(self) -> np.ndarray:
-        return get_design(self.design).joint_limits
+        limits = self.__dict__.get("_joint_limits")
+        return get_design(self.design).joint_limits if limits is None else limits
+
+    @joint_limits.setter
+    def joint_limits(self, value: np.ndarray) -> None:
+        self._joint_limits = np.asarray(value, dtype=float)
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -86,8 +91,8 @@ class FeedbackController(ABC):
 
         @functools.wraps(method)
         def checked(self, state: BodyState, theta_ref: np.ndarray) -> np.ndarray:
-            design = get_design(self.design)
-            return method(self, state, check_theta_ref(theta_ref, design.joint_limits, joint_names=design.joint_names))
+            names = get_design(self.design).joint_names
+            return method(self, state, check_theta_ref(theta_ref, self.joint_limits, joint_names=names))
 
         checked._checks_target = True
         cls.delta_length = checked
