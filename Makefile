@@ -28,6 +28,7 @@ experiments: setup
 # The OLFC benchmark (every controller against BFC over bodies and targets) and its docs page.
 benchmark: setup
 	$(BIN)/olfc-experiment benchmark --out $(OUT)/benchmark
+	$(BIN)/olfc-experiment benchmark --design planar_arm --out $(OUT)/benchmark_planar_arm
 
 # Every measured table of README.md and docs/ from the runs in $(OUT): the benchmark pages, and each
 # `<!-- generated: KIND SOURCE -->` block whose sources exist (README's paper table from all/report.md).
