@@ -8,6 +8,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
 import dataclasses
+import logging
 import sys
 import time
 from dataclasses import dataclass
@@ -16,16 +17,20 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from olfc.body import JOINT_NAMES
 from olfc.errors import OlfcError
 from olfc.experiments.harness import DEFAULT_CACHE_DIR, Run, add_run_options, join_negative_values
+from olfc.log import add_verbosity_options, apply_verbosity
+from olfc.observing.session import add_observe_options, observe_options
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_DONE, EXIT_FAILED, prepare_dir, write_status
 from olfc.protocol import command_posture
 from olfc.variants import DEFAULT_LEARNED
+from stamp_task.design_option import add_design_option, check_stamp_design
 from stamp_task.outcome import check_common as _check_common
 from stamp_task.outcome import failed as _failed
 from stamp_task.outcome import goal_missed
 from stamp_task.routine_options import add_routine_options, routine_overrides
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "EstimateConfig",
@@ -84,34 +89,43 @@ class EstimateConfig:
 
 
 def run_estimation(
-    config: EstimateConfig, out_dir: Path, calibration_file: Path | None = None, progress: bool = True
+    config: EstimateConfig,
+    out_dir: Path,
+    calibration_file: Path | None = None,
+    progress: bool = True,
+    record_dir: Path | None = None,
 ) -> dict:
     """Random postures with joint sensors off; θ_est vs ground truth; writes metrics.json, plots, frames.
-    `progress`: show progress bars."""
-    import cv2
-    import matplotlib
+    `progress`: show progress bars. `record_dir`: also write each commanded posture's image, the poses file (muscle
+    lengths and tensions), ground truth and the calibration used there (`stamp_task.recorder`)."""
+    import shutil
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import cv2
 
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
+    from stamp_task.estimation_report import frame_row, plot_joint_errors, summarize
+    from stamp_task.recorder import Recorder
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
+    from stamp_task.truth import true_intrinsics, true_T_body_camera
     from stamp_task.vision import MarkerTracker, SceneCamera
 
     record = Run("stamp-estimate", config, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     cal, calibration_file = _load_or_calibrate(config, out_dir, calibration_file, progress)
-    scene = StampScene(SceneConfig(width=config.width, height=config.height))
+    scene_cfg = SceneConfig(width=config.width, height=config.height)
+    scene = StampScene(scene_cfg)
     arm = SimulatedArm(
         SimArmConfig(body_seed=config.body_seed, joint_sensors=False), seed=config.seed, extend=scene.extend
     )
     geo = GeometricModel().with_zero_offset(arm.zero_posture_lengths())
     camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
     estimator = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits)
+    recorder = None if record_dir is None else Recorder(record_dir)
     rng = np.random.default_rng(config.seed)
-    rows, frame_ms, render_ms, detect_ms, ik_ms, saved = [], [], [], [], [], 0
+    rows, saved = [], 0
+    timings: dict[str, list[float]] = {"frame": [], "render": [], "detect": [], "ik": []}
     for k in tqdm(range(config.postures), desc="postures", leave=False, disable=not progress):
         theta_cmd = np.deg2rad(rng.uniform(POSTURE_BOX_DEG[:, 0], POSTURE_BOX_DEG[:, 1]))
         try:
@@ -125,106 +139,97 @@ def run_estimation(
         t1 = time.perf_counter()
         est = estimator.estimate(image, state)
         t2 = time.perf_counter()
-        frame_ms.append((t2 - t0) * 1e3)
-        render_ms.append((t1 - t0) * 1e3)
-        detect_ms.append(est.detect_s * 1e3)
-        ik_ms.append(est.ik_s * 1e3)
-        truth = arm.true_theta()
-        err = None if est.theta is None else np.rad2deg(np.abs(est.theta - truth))
-        rows.append(
-            {
-                "index": k,
-                "commanded": True,
-                "observed": est.frame.board.observed,
-                "valid": est.valid,
-                "reason": est.reason,
-                "theta_true_deg": np.rad2deg(truth).tolist(),
-                "theta_est_deg": None if est.theta is None else np.rad2deg(est.theta).tolist(),
-                "theta_init_deg": np.rad2deg(est.theta_init).tolist(),
-                "error_deg": None if err is None else err.tolist(),
-                "init_error_deg": np.rad2deg(np.abs(est.theta_init - truth)).tolist(),
-            }
-        )
+        for name, value in zip(timings, ((t2 - t0), (t1 - t0), est.detect_s, est.ik_s), strict=True):
+            timings[name].append(value * 1e3)
+        rows.append(frame_row(k, est, arm.true_theta()))
+        if recorder is not None:
+            recorder.add_pose(image, state, arm.true_theta())
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
             img = estimator.tracker.draw(image, est.frame)
             cv2.imwrite(str(out_dir / f"frame_{k:03d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
             saved += 1
+    if recorder is not None:
+        recorder.write(
+            arm.zero_posture_lengths(),
+            true_intrinsics(arm.model, config.width, config.height),
+            true_T_body_camera(arm.model, arm.data),
+            scene_cfg.T_hand_board,
+            {"tool": "stamp-estimate", "seed": config.seed, "body_seed": config.body_seed},
+        )
+        shutil.copyfile(calibration_file, recorder.out_dir / "calibration.json")
     camera.close()
-    done = [r for r in rows if r.get("commanded")]
-    valid = [r for r in done if r["valid"]]
-    errs = np.array([r["error_deg"] for r in valid]).reshape(-1, 5)
-    init_errs = np.array([r["init_error_deg"] for r in done]).reshape(-1, 5)
-    observed_errs = np.array([r["error_deg"] for r in done if r["error_deg"] is not None]).reshape(-1, 5)
-
-    def stat(a: np.ndarray, f) -> float | None:
-        return float(f(a)) if a.size else None
-
-    metrics = {
-        "calibration_file": str(calibration_file),
-        "postures": config.postures,
-        "commanded": len(done),
-        "observed_fraction": sum(r["observed"] for r in done) / max(1, len(done)),
-        "valid_fraction": len(valid) / max(1, len(done)),
-        "joint_error_deg_median": stat(errs, np.median),
-        "joint_error_deg_p95": stat(errs, lambda a: np.percentile(a, 95)),
-        "joint_error_deg_median_per_joint": dict(zip(JOINT_NAMES, np.median(errs, axis=0).tolist(), strict=True))
-        if errs.size
-        else None,
-        "joint_error_deg_p95_per_joint": dict(zip(JOINT_NAMES, np.percentile(errs, 95, axis=0).tolist(), strict=True))
-        if errs.size
-        else None,
-        "max_valid_error_deg": stat(errs, np.max),
-        "max_observed_error_deg": stat(observed_errs, np.max),
-        "invalid_over_10deg": int(np.sum(observed_errs.max(axis=1) > 10.0)) if observed_errs.size else 0,
-        "init_error_deg_median": stat(init_errs, np.median),
-        "frame_ms_median": stat(np.array(frame_ms), np.median),
-        "render_ms_median": stat(np.array(render_ms), np.median),
-        "detect_ms_median": stat(np.array(detect_ms), np.median),
-        "ik_ms_median": stat(np.array(ik_ms), np.median),
-        "frames": rows,
-    }
+    metrics = {"calibration_file": str(calibration_file), "postures": config.postures, **summarize(rows, timings)}
     metrics = record.write(metrics)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    if errs.size:
-        axes[0].hist(errs.ravel(), bins=30, color="tab:blue")
-        axes[1].boxplot([errs[:, j] for j in range(5)])
-        axes[1].set_xticks(range(1, 6), list(JOINT_NAMES))
-    axes[0].set(xlabel="joint error [deg]", ylabel="count", title=f"valid frames: {len(valid)}/{len(done)}")
-    axes[1].set(ylabel="|θ_est − θ_true| [deg]", title="per-joint error (valid frames)")
-    fig.tight_layout()
-    fig.savefig(out_dir / "joint_errors.png", dpi=100)
-    plt.close(fig)
+    plot_joint_errors(rows, out_dir / "joint_errors.png")
     return metrics
 
 
 def estimate_main(argv: list[str] | None = None) -> int:
     """`stamp-estimate`: exit 0 done, 1 failed (no valid frame, or an error during the run; the reason on stderr
-    and in metrics.json), 2 bad input (one-line error before any work)."""
+    and in metrics.json), 2 bad input (one-line error before any work, or a corrupt or mismatched recording)."""
+    from calibration.files import load_calibration
+    from calibration.recording import RecordingError
+    from stamp_task.recorded_estimation import RecordedEstimateConfig, run_recorded_estimation
+
     p = argparse.ArgumentParser(prog="stamp-estimate", description="Vision-only joint estimation over random postures.")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0, help="seed of the postures (default 0)")
     p.add_argument("--body-seed", type=int, default=0, help="seed of the body's manufacturing errors (default 0)")
     p.add_argument(
-        "--calibration", type=Path, default=None, help="calibration.json (default: calibrate into OUT first)"
+        "--calibration",
+        type=Path,
+        default=None,
+        help="calibration.json (default: calibrate into OUT first; with --images: IMAGES/calibration.json)",
     )
     p.add_argument("--postures", type=int, default=40, help="number of random postures (default 40)")
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
+    p.add_argument("--record", type=Path, default=None, help="also write the images, poses.json and truth.json here")
+    p.add_argument("--images", type=Path, default=None, help="estimate on this folder of recorded images instead")
+    p.add_argument("--lengths", type=Path, default=None, help="poses file of --images: muscle lengths per image")
     add_run_options(p, "cache folder shared by the tools (this one trains no network and caches nothing)")
+    add_design_option(p)
+    add_verbosity_options(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    apply_verbosity(args)
+    recorded = args.images is not None or args.lengths is not None
     try:
-        cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
-        _preflight(cfg, args.out, args.calibration)
+        check_stamp_design(args.design)
+        if recorded:
+            if args.images is None or args.lengths is None:
+                raise OlfcError("--images and --lengths go together")
+            if args.record is not None:
+                raise OlfcError("--record writes a simulated recording; it cannot be combined with --images")
+            calibration = args.calibration or args.images / "calibration.json"
+            if not calibration.is_file():
+                raise OlfcError(f"no calibration file {str(calibration)!r}: give --calibration FILE")
+            cfg = RecordedEstimateConfig(args.images, args.lengths, calibration)
+            prepare_dir(args.out, "--out")
+            load_calibration(calibration)
+        else:
+            cfg = EstimateConfig(args.seed, args.body_seed, args.postures, args.width, args.height)
+            _preflight(cfg, args.out, args.calibration)
+            if args.record is not None:
+                prepare_dir(args.record, "--record")
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-estimate: error: {exc}", file=sys.stderr)
+        log.error("stamp-estimate: error: %s", " ".join(str(exc).split()))
         return EXIT_BAD_INPUT
     try:
-        m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress)
+        if recorded:
+            m = run_recorded_estimation(cfg, args.out, progress=not args.no_progress)
+        else:
+            record = {} if args.record is None else {"record_dir": args.record}
+            m = run_estimation(cfg, args.out, args.calibration, progress=not args.no_progress, **record)
+    except RecordingError as exc:
+        write_status(args.out, "failed", str(exc))
+        log.error("stamp-estimate: error: %s", " ".join(str(exc).split()))
+        return EXIT_BAD_INPUT
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-estimate", args.out, exc)
     if m["commanded"] == 0 or m["valid_fraction"] == 0:
-        reason = f"no valid frame in {m['commanded']} commanded postures (of {m['postures']})"
-        print(f"stamp-estimate: failed: {reason}", file=sys.stderr)
+        what = "images" if recorded else f"commanded postures (of {m['postures']})"
+        reason = f"no valid frame in {m['commanded']} {what}"
+        log.error("stamp-estimate: failed: %s", reason)
         write_status(args.out, "failed", reason)
         return EXIT_FAILED
     write_status(args.out, "done")
@@ -233,9 +238,10 @@ def estimate_main(argv: list[str] | None = None) -> int:
         return "n/a" if x is None else f"{x:.2f}"
 
     print(
-        f"valid {m['valid_fraction'] * 100:.0f} % of {m['commanded']} postures; joint error median "
-        f"{fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, max valid "
-        f"{fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms -> {args.out / 'metrics.json'}"
+        f"valid {m['valid_fraction'] * 100:.0f} % of {m['commanded']} {'images' if recorded else 'postures'}; "
+        f"joint error median {fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, "
+        f"max valid {fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms "
+        f"-> {args.out / 'metrics.json'}"
     )
     return 0
 
@@ -340,9 +346,11 @@ def run_task(
     viewer: bool = False,
     progress: bool = True,
     cache_dir: Path | None = Path("runs/cache"),
+    observe=None,
 ) -> dict:
     """The stamp task end to end: calibrate (if needed), targets, before run, learning, after run; writes
-    metrics.json, plots and annotated frames into `out_dir` and returns the metrics.
+    metrics.json, plots and annotated frames into `out_dir` and returns the metrics. `viewer`: a live MuJoCo viewer
+    refreshed every control tick; `observe`: an `olfc.observing.ObserveOptions` (video, Rerun log) or None.
 
     Torch runs on one intra-op thread during the task (restored afterwards): the after-learning run is chaotic in
     the last bits of the learned weights, and a multi-threaded sum changes them with the machine's core count
@@ -352,13 +360,20 @@ def run_task(
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    observation = None
+    if observe is not None and observe.any:
+        from olfc.observing import Observation
+
+        observation = Observation(observe, "stamp-task")
     try:
-        return _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir)
+        return _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir, observation)
     finally:
         torch.set_num_threads(threads)
+        if observation is not None:
+            observation.close()  # a failed run's video and log are finished too
 
 
-def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) -> dict:
+def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir, observation=None) -> dict:
     import cv2
     import matplotlib
 
@@ -432,6 +447,13 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     learned = make_learned(config.variant, geo, cache_dir=cache_dir, seed=config.seed)
     learned.learner.frozen = True
     with_co_contraction(learned.controller, config.co_contraction_n)
+    watch = None
+    if observation is not None:
+        from stamp_task.observing import TaskObservation
+
+        watch = TaskObservation(observation, tracker, x_place_true)
+        observation.attach(arm, "stamp task")
+        learned.controller = watch.observation.controller(learned.controller)
     if config.joint_sensors:
         source = JointSensorSource(ik)
     else:
@@ -453,15 +475,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
 
     handle = None
     if viewer:
-        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            print(
-                "stamp-task: --viewer needs a display (DISPLAY/WAYLAND_DISPLAY unset): running headless",
-                file=sys.stderr,
-            )
-        else:
-            import mujoco.viewer
+        from stamp_task.observing import open_viewer
 
-            handle = mujoco.viewer.launch_passive(arm.model, arm.data)
+        handle = open_viewer(arm)  # refreshed after every control tick
     # per run: waypoints, approach, descent (upper bounds), press (6) and lift (up to 8)
     total = 2 * (5 + config.approach_steps + 1 + config.descend_max_steps + 14) + (
         config.episodes if config.learning else 0
@@ -472,11 +488,13 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     def on_progress(phase, k):
         bar.update(1)
         bar.set_postfix_str(phase)
-        if handle is not None:
-            handle.sync()
+        if watch is not None:
+            watch.progress(phase)
 
     def frame_saver(tag):
         def save(phase, k, m):
+            if watch is not None:
+                watch.frame(phase, k, m)
             if m.image is None or m.frame is None:
                 return
             first = (phase, k) in (("approach", 0), ("descend", 0))
@@ -493,6 +511,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         tracker.T_camera_board_prev = None
         source.reset()
         observer = SimulationObserver(plant, x_place_true)
+        if watch is not None:
+            watch.run(f"{tag} learning", observer)
         routine = StampRoutine(
             body, geo, learned.controller, source, ik, targets, routine_cfg, observer, frame_saver(tag), on_progress
         )
@@ -549,6 +569,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     learning = None
     if config.learning:
         learning_cfg = LearningConfig(config.episodes, config.trials)
+        if watch is not None:
+            watch.run("learning")
         lsum = run_learning_phase(
             body,
             geo,
@@ -578,8 +600,9 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
     if handle is not None:
         handle.close()
     camera.close()
+    observed = None if watch is None else watch.observation.close()
     for msg in msgs:
-        print(f"stamp-task: {msg}", file=sys.stderr)
+        log.warning("stamp-task: %s", msg)
 
     metrics = {
         "config": config.__dict__,
@@ -623,6 +646,8 @@ def _run_task(config, out_dir, calibration_file, viewer, progress, cache_dir) ->
         },
         "runtime_s": record.runtime_s,
     }
+    if observed is not None:
+        metrics["observed"] = observed
     metrics = record.write(metrics)
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
@@ -685,7 +710,11 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--approach-steps", type=int, default=TaskConfig.approach_steps, help=steps_help)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
     p.add_argument("--height", type=int, default=960, help="render height [px] (default 960)")
-    p.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
+    p.add_argument(
+        "--viewer", action="store_true", help="open the MuJoCo viewer, refreshed every control tick (needs a display)"
+    )
+    add_observe_options(p)
+    add_verbosity_options(p)
     p.add_argument(
         "--slack-takeup",
         action="store_true",
@@ -699,8 +728,12 @@ def task_main(argv: list[str] | None = None) -> int:
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     add_run_options(p, cache_default=TASK_CACHE_DIR)
+    add_design_option(p)
     args = p.parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    apply_verbosity(args)
     try:
+        check_stamp_design(args.design)
+        observe = observe_options(args)
         cfg = TaskConfig(
             co_contraction_n=args.co_contraction_N,
             routine=routine_overrides(args),
@@ -724,11 +757,17 @@ def task_main(argv: list[str] | None = None) -> int:
         )
         _preflight(cfg, args.out, args.calibration, args.cache_dir)
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-task: error: {exc}", file=sys.stderr)
+        log.error("stamp-task: error: %s", exc)
         return EXIT_BAD_INPUT
     try:
         m = run_task(
-            cfg, args.out, args.calibration, viewer=args.viewer, progress=not args.no_progress, cache_dir=args.cache_dir
+            cfg,
+            args.out,
+            args.calibration,
+            viewer=args.viewer,
+            progress=not args.no_progress,
+            cache_dir=args.cache_dir,
+            observe=observe,
         )
     except (OlfcError, ValueError, OSError) as exc:
         return _failed("stamp-task", args.out, exc)
@@ -748,12 +787,12 @@ def task_main(argv: list[str] | None = None) -> int:
         + (f" (aborted: {m['abort_reason']})" if m["aborted"] else "")
     )
     if m["aborted"]:
-        print(f"stamp-task: failed: the routine aborted: {m['abort_reason']}", file=sys.stderr)
+        log.error("stamp-task: failed: the routine aborted: %s", m["abort_reason"])
         write_status(args.out, "aborted", str(m["abort_reason"]))
         return EXIT_FAILED
     missed = goal_missed(imp)
     if missed:
-        print(f"stamp-task: goal missed: {missed}", file=sys.stderr)
+        log.warning("stamp-task: goal missed: %s", missed)
     write_status(args.out, "done", missed, goal_met=not missed)
     return EXIT_DONE
 

@@ -21,14 +21,18 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import logging
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from olfc.design import DEFAULT_DESIGN
 from olfc.errors import OlfcError
 from olfc.experiments.fanout import RunSpec, add_fanout_options, collect, fanout_options, read_plan, run_all, write_plan
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
+from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir
+from stamp_task.design_option import add_design_option, check_stamp_design
 from stamp_task.routine_options import add_routine_options, routine_overrides
 from stamp_task.sweep_summary import (
     curve_summary,
@@ -43,6 +47,8 @@ __all__ = ["SweepRun", "calibrate_body", "curve_summary", "stamp_run", "summaris
 
 #: Options that say how the runs run, not what they compute (kept out of the sweep's config).
 _FANOUT_KEYS = ("jobs", "backend", "address", "merge")
+
+log = logging.getLogger(__name__)
 
 
 def _comma_list(text: str, kind: type) -> list:
@@ -107,6 +113,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
     add_routine_options(p)
     add_run_options(p)
+    add_design_option(p)
+    add_verbosity_options(p)
     add_fanout_options(p)
     return p
 
@@ -178,6 +186,7 @@ def _config(args: argparse.Namespace) -> dict:
 def _from_plan(merge_dir: Path, no_progress: bool) -> argparse.Namespace:
     args = argparse.Namespace(**read_plan(merge_dir, "stamp-sweep"))
     args.out, args.no_progress = merge_dir, no_progress
+    args.design = getattr(args, "design", DEFAULT_DESIGN)
     args.cache_dir = None if args.cache_dir is None else Path(args.cache_dir)
     return args
 
@@ -187,6 +196,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     from stamp_task.outcome import failed
 
     args = _parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    apply_verbosity(args)
     merge = args.merge
     try:
         options = fanout_options(args)
@@ -194,13 +204,14 @@ def sweep_main(argv: list[str] | None = None) -> int:
             args = _from_plan(merge, args.no_progress)
         elif args.out is None:
             raise OlfcError("--out DIR is required (or --merge DIR)")
+        check_stamp_design(args.design)
         calibrations, runs = _specs(args)
         if merge is None:
             prepare_dir(args.out, "--out")
             prepare_dir(args.cache_dir, "--cache-dir")
             write_plan(args.out, "stamp-sweep", _config(args))
     except (OlfcError, ValueError, OSError) as exc:
-        print(f"stamp-sweep: error: {exc}", file=sys.stderr)
+        log.error("stamp-sweep: error: %s", exc)
         return EXIT_BAD_INPUT
     record = Run("stamp-sweep", args, args.out)
     fanout: dict = {"jobs": options.jobs, "backend": options.backend}
@@ -213,14 +224,11 @@ def sweep_main(argv: list[str] | None = None) -> int:
             if not done:
                 raise OlfcError(f"--merge {merge}: no finished run to merge (of {len(runs)})")
             if missing:
-                print(f"stamp-sweep: merging {len(done)} of {len(runs)} runs; not finished: {missing}", file=sys.stderr)
+                log.warning("stamp-sweep: merging %d of %d runs; not finished: %s", len(done), len(runs), missing)
             runs = [r for r in runs if r.name in done]
             metrics, fanout = [done[r.name] for r in runs], {"merged": True, "missing_runs": missing}
     except KeyboardInterrupt:
-        print(
-            f"stamp-sweep: interrupted; the finished runs in {args.out} are kept (the same command resumes)",
-            file=sys.stderr,
-        )
+        log.error("stamp-sweep: interrupted; the finished runs in %s are kept (the same command resumes)", args.out)
         return EXIT_FAILED
     except (OlfcError, ValueError, OSError) as exc:
         return failed("stamp-sweep", args.out, exc)

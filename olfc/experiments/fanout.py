@@ -27,9 +27,9 @@ import argparse
 import hashlib
 import importlib.util
 import json
+import logging
 import os
 import random
-import sys
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -55,6 +55,7 @@ __all__ = [
     "add_fanout_options",
     "collect",
     "config_hash",
+    "execute",
     "fanout_options",
     "read_plan",
     "run_all",
@@ -66,6 +67,8 @@ BACKENDS = ("local", "ray")
 PLAN_FILE = "fanout.json"
 #: Environment of every worker process: one thread per BLAS / OpenMP pool.
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+log = logging.getLogger(__name__)
 
 
 class FanoutError(OlfcError):
@@ -296,9 +299,9 @@ def run_all(specs: list[RunSpec], out_dir: Path, options: FanoutOptions = Fanout
     out = str(Path(out_dir).resolve())
     done, missing, stale = collect(specs, out_dir)
     if done:
-        print(f"{desc}: {len(done)} of {len(specs)} runs already finished, kept", file=sys.stderr)
+        log.info("%s: %d of %d runs already finished, kept", desc, len(done), len(specs))
     if stale:
-        print(f"{desc}: config changed, running again: {', '.join(stale)}", file=sys.stderr)
+        log.warning("%s: config changed, running again: %s", desc, ", ".join(stale))
     pending = [s for s in specs if s.name in set(missing)]
     failures: list[tuple[str, str]] = []
     if pending:

@@ -6,15 +6,19 @@ verdicts are computed from the metrics by the rules written next to each row, ne
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from olfc.experiments import bench, bfc, hysteresis, losses, quantitative, situations, structures
+from olfc.experiments.common import check_design, design_field
 from olfc.experiments.harness import Run
 
 __all__ = ["AllConfig", "run"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -35,6 +39,12 @@ class AllConfig:
         default="runs/benchmark/metrics.json",
         metadata={"help": "metrics.json of `olfc-experiment benchmark`: its table in report.md (read if it exists)"},
     )
+    design: str = design_field()
+
+    def __post_init__(self) -> None:
+        check_design(
+            self.design, default_only="the paper's findings are about the left arm (the stamp task among them)"
+        )
 
 
 def _yn(ok: bool, partly: bool = False) -> str:
@@ -66,7 +76,7 @@ def run(config: AllConfig, out_dir: Path, progress: bool = True) -> dict:
     results = {}
     for name, fn, cfg in steps:
         if progress:
-            print(f"== {name}", flush=True)
+            log.info("== %s", name)
         results[name] = fn(cfg, out_dir / name, progress)
     import json
 

@@ -180,23 +180,53 @@ def _strip(obj):
     return obj
 
 
-def test_two_jobs_give_the_sequential_setups_and_merge_rebuilds_the_summary(tmp_path, capsys):
-    """Each body × target setup is a run of its own: two processes write the per-setup metrics and the merged
-    metrics.json one process writes; `--merge` rebuilds the summary from the finished setups alone."""
-    from olfc.experiments import cli
+class _Observation:
+    """Stands in for `olfc.observing.Observation`: records what it was asked to film, changes nothing."""
 
-    tiny = ["--body-seeds", "0,1", "--targets", "30,-30,30,-60,30", "--learn-episodes", "1", "--eval-starts", "1"]
-    tiny += ["--trials", "2", "--oracle-starts", "0", "--moonshot-episodes", "1", "--pretrain-samples", "2000"]
-    tiny += ["--pretrain-epochs", "2", "--cache-dir", str(tmp_path / "cache"), "--no-progress"]
+    def __init__(self):
+        self.labels, self.bodies = [], []
+
+    def attach(self, body, label, max_episodes):
+        self.bodies.append(body)
+        self.labels.append(label)
+
+    def controller(self, controller):
+        return controller
+
+    def detach(self):
+        pass
+
+    def summary(self):
+        return {"labels": list(self.labels)}
+
+
+def test_two_jobs_give_the_sequential_setups_and_merge_rebuilds_the_summary(tmp_path, capsys):
+    """Each body × target setup is a run of its own, on the design asked for: two processes write the per-setup
+    metrics and the merged metrics.json one process writes, with the first setup filmed in this process;
+    `--merge` rebuilds the summary from the finished setups alone."""
+    from olfc.experiments import cli
+    from olfc.experiments.fanout import FanoutOptions
+
+    tiny = {"body_seeds": "0,1", "targets": "-30,-60", "learn_episodes": 1, "eval_starts": 1, "trials": 2}
+    tiny |= {"oracle_starts": 0, "moonshot_episodes": 1, "pretrain_samples": 2000, "pretrain_epochs": 2}
+    config = BenchmarkConfig(**tiny, design="planar_arm", cache_dir=str(tmp_path / "cache"))
+    argv = [f"--{k.replace('_', '-')}={v}" for k, v in tiny.items()]
+    argv += ["--design", "planar_arm", "--cache-dir", config.cache_dir, "--no-progress"]
     one, two = tmp_path / "one", tmp_path / "two"
-    assert cli.main(["benchmark", "--out", str(one), *tiny]) == 0
+    assert cli.main(["benchmark", "--out", str(one), *argv]) == 0
     shutil.copytree(one / "pretrain", two / "pretrain")  # finished pretraining runs are kept: one pool, for the setups
-    assert cli.main(["benchmark", "--out", str(two), *tiny, "--jobs", "2"]) == 0
+    observation = _Observation()
+    benchmark.run(config, two, progress=False, fanout=FanoutOptions(jobs=2), observation=observation)
     for name in ("setups/body0_target0", "setups/body1_target0"):
         a, b = (json.loads((d / name / "metrics.json").read_text()) for d in (one, two))
         assert _strip(a) == _strip(b), name
+        assert a["config"]["options"]["design"] == "planar_arm" and len(a["setup"]["target_deg"]) == 2
+    assert observation.labels[0] == "BFC" and {b.design.name for b in observation.bodies} == {"planar_arm"}
     merged = json.loads((two / "metrics.json").read_text())
-    assert _strip(json.loads((one / "metrics.json").read_text())) == _strip(merged)
+    assert merged.pop("observed") == {"labels": observation.labels} and merged["config"]["design"] == "planar_arm"
+    sequential = json.loads((one / "metrics.json").read_text())
+    assert sequential.pop("status") == "done" and sequential.pop("status_reason") == ""  # written by the CLI
+    assert _strip(sequential) == _strip(merged)
     assert merged["fanout"] == {"jobs": 2, "backend": "local"} and len(merged["setups"]) == 2
     (two / "metrics.json").unlink()
     (two / "setups/body0_target0/metrics.json").unlink()
@@ -207,3 +237,28 @@ def test_two_jobs_give_the_sequential_setups_and_merge_rebuilds_the_summary(tmp_
     assert partial["fanout"]["missing_runs"] == ["setups/body0_target0"]
     assert cli.main(["benchmark", "--merge", str(tmp_path / "none")]) == 2
     assert "no readable fanout.json" in capsys.readouterr().err
+
+
+def test_the_default_page_holds_a_generated_block_per_other_design(tmp_path):
+    """The default design's page ends with a `benchmark-summary` block per other design; `docs_tables` fills it
+    from that design's metrics (goals and summary table), and a page of another design names its `--design`."""
+    from olfc.experiments.benchmark_report import render_page
+    from olfc.experiments.docs_tables import regenerate
+    from olfc.experiments.report import to_jsonable
+
+    setups = _synthetic()
+    m = {
+        "setups": setups,
+        "summary": summary_table(setups, default_learned="X"),
+        "config": {**BenchmarkConfig().__dict__, "moonshot_episodes": 3},
+        "runtime_s": 60.0,
+    }
+    page = render_page(m)
+    assert "<!-- generated: benchmark-summary benchmark_planar_arm/metrics.json -->" in page
+    other = {**m, "config": {**m["config"], "design": "planar_arm"}}
+    (tmp_path / "benchmark_planar_arm").mkdir()
+    (tmp_path / "benchmark_planar_arm" / "metrics.json").write_text(json.dumps(to_jsonable(other)))
+    filled, notes = regenerate(page, tmp_path)
+    assert notes == [] and "Design `planar_arm`" in filled and "--design planar_arm" in filled
+    assert "| **X** (default learned) | 1/2 | 2/2 |" in filled.split("## Other designs")[1]
+    assert "## Other designs" not in render_page(other) and "--design planar_arm" in render_page(other)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import random
@@ -22,6 +23,7 @@ from olfc.experiments.fanout import (
     run_all,
     write_plan,
 )
+from olfc.log import configure_logging
 
 
 def draw(config: dict, run_dir: Path) -> None:
@@ -74,7 +76,8 @@ def test_the_config_hash_depends_on_the_config_and_the_function_only():
 
 def test_a_rerun_skips_finished_runs_and_reruns_missing_or_changed_ones(tmp_path, capsys):
     """Every run's metrics.json holds its config hash; a rerun runs only the run without one and the run whose
-    config changed, and says so."""
+    config changed, and says so (on stderr, through the tools' logging)."""
+    configure_logging()
     out = tmp_path / "out"
     first = run_all(_specs(), out, FanoutOptions(progress=False))
     assert _calls(out) == ["run0", "run1", "run2"]
@@ -99,6 +102,14 @@ def test_results_do_not_depend_on_the_number_of_processes(tmp_path, monkeypatch)
     assert [m["x"] for m in two] == [0, 1, 2, 3] and {m["torch_threads"] for m in two} == {1}
     assert {m["omp_threads"] for m in two} == {"1"} and os.environ.get("OMP_NUM_THREADS") is None
     assert len({m["numpy"] for m in one}) == 4  # each run has its own seed
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed (pip install 'olfc[ray]')")
+def test_the_ray_backend_gives_the_numbers_one_process_gives(tmp_path):
+    """Two Ray tasks on a local Ray instance: the same numbers, seeds and thread settings as one process."""
+    one = run_all(_specs(2), tmp_path / "one", FanoutOptions(progress=False))
+    two = run_all(_specs(2), tmp_path / "ray", FanoutOptions(jobs=2, backend="ray", progress=False))
+    assert _results(one) == _results(two) and {m["omp_threads"] for m in two} == {"1"}
 
 
 def test_a_failed_run_is_named_recorded_and_run_again(tmp_path):

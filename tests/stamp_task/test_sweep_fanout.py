@@ -1,9 +1,8 @@
 """stamp-sweep's fan-out on a tiny sweep (one body, two desk offsets, no learning, 640 × 480): the per-run metrics
-do not depend on --jobs or the backend, a rerun resumes, --merge rebuilds the summary without running."""
+do not depend on --jobs, a rerun resumes, --merge rebuilds the summary without running."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -66,14 +65,6 @@ def test_two_jobs_give_the_sequential_sweeps_metrics(sequential, tmp_path):
     assert _sweep(out, sequential.parent / "cache", "--jobs", "2") == 0
     _assert_same_runs(sequential, out)
     assert json.loads((out / "metrics.json").read_text())["fanout"] == {"jobs": 2, "backend": "local"}
-
-
-@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed (pip install 'olfc[ray]')")
-def test_the_ray_backend_gives_the_sequential_sweeps_metrics(sequential, tmp_path):
-    """A local Ray instance with two workers gives the sequential sweep's metrics."""
-    out = _with_calibration(sequential, tmp_path / "ray")
-    assert _sweep(out, sequential.parent / "cache", "--jobs", "2", "--backend", "ray") == 0
-    _assert_same_runs(sequential, out)
 
 
 def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(sequential, tmp_path, monkeypatch, capsys):
