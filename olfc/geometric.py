@@ -137,6 +137,21 @@ class GeometricModel:
         np.add.at(out.transpose(1, 0, 2), m, seg.transpose(1, 0, 2))
         return out[0] if theta.ndim == 1 else out
 
+    def motor_lengths_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Motor lengths h_geo(θ) + offset [m] (N, 10) and ∂h_geo/∂θ [m/rad] (N, 10, 5) of postures (N, 5) in one
+        pass: one vectorised forward kinematics for both, no loop over sites or segments (for iterative fits of a
+        few postures, where `motor_lengths` and `jacobian` each pay the per-call overhead)."""
+        batch = np.atleast_2d(_postures(theta))
+        pos, dpos = self._chain.site_positions_and_jacobians_stacked(batch)  # (S, N, 3), (S, N, 3, 5)
+        m, a, b = self._segments.T
+        d = pos[b] - pos[a]  # (G, N, 3)
+        seg = np.sqrt(np.einsum("gnk,gnk->gn", d, d))
+        seg_jac = np.einsum("gnk,gnkj->gnj", d / seg[..., None], dpos[b] - dpos[a])
+        if not hasattr(self, "_incidence"):
+            self._incidence = np.zeros((len(MUSCLE_NAMES), len(m)))
+            self._incidence[m, np.arange(len(m))] = 1.0
+        return (self._incidence @ seg).T + self.offset, np.einsum("mg,gnj->nmj", self._incidence, seg_jac)
+
     def jacobian_pinocchio(self, theta: np.ndarray) -> np.ndarray:
         """∂h_geo/∂θ through Pinocchio's frame Jacobians, (5,) or (N, 5) (reference for tests)."""
         theta = _postures(theta)
@@ -217,6 +232,28 @@ class _SerialChain:
                 jac[:, k, :, j - 1] = np.cross(R_j[:, :, self.axes[j - 1]], pos[:, k] - p_j)
                 j = self.parents[j - 1]
         return pos, jac
+
+    def site_positions_and_jacobians_stacked(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Site positions (S, N, 3) [m] and ∂p/∂q (S, N, 3, 5) [m/rad] at postures q (N, 5), site-major, without a
+        loop over sites (the hinge-ancestry mask and the site placements are cached)."""
+        if not hasattr(self, "_ancestry"):
+            self._ancestry = np.zeros((len(self.site_local), len(self.axes)))
+            for k, joint in enumerate(self.site_joint):
+                j = joint
+                while j > 0:
+                    self._ancestry[k, j - 1] = 1.0
+                    j = self.parents[j - 1]
+            self._local = np.array([p for _, p in self.site_local])  # (S, 3)
+        frames = self.joint_frames(q)
+        R = np.stack([np.broadcast_to(f[0], (q.shape[0], 3, 3)) for f in frames])  # (J+1, N, 3, 3)
+        P = np.stack([f[1] for f in frames])  # (J+1, N, 3)
+        pos = P[self.site_joint] + np.einsum("snab,sb->sna", R[self.site_joint], self._local)
+        axis = np.stack([R[j + 1, :, :, ax] for j, ax in enumerate(self.axes)])  # (5, N, 3) world hinge axes
+        lever = pos[:, None] - P[None, 1:]  # (S, 5, N, 3)
+        a, b = axis[None], lever  # a × b without np.cross's overhead
+        jac = a[..., [1, 2, 0]] * b[..., [2, 0, 1]] - a[..., [2, 0, 1]] * b[..., [1, 2, 0]]
+        jac *= self._ancestry[:, :, None, None]  # (S, 5, N, 3)
+        return pos, jac.transpose(0, 2, 3, 1)
 
     def site_positions(self, q: np.ndarray) -> np.ndarray:
         """Site positions (N, n_sites, 3) [m] at postures q (N, 5)."""

@@ -26,6 +26,10 @@ __all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_len
 _SLACK_WEIGHT = 0.3
 
 
+#: Starts of the cold muscle-length fit [deg]: rest, working posture, deep flexion.
+_COLD_STARTS_DEG = ((0, 0, 0, 0, 0), (30, -30, 30, -60, 30), (30, -30, 30, -100, 30))
+
+
 def theta_from_lengths(
     geo: GeometricModel,
     length: np.ndarray,
@@ -35,6 +39,7 @@ def theta_from_lengths(
     tension: np.ndarray | None = None,
     wire: WireLaw | None = None,
     zero_tension_N: float = 20.0,
+    extra_starts: np.ndarray | None = None,
 ) -> np.ndarray:
     """θ [rad] (5,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits.
 
@@ -42,6 +47,10 @@ def theta_from_lengths(
     tensions [N] (10,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
     (relative to the x(f_zero) of the zero-posture calibration), and slack muscles (< 1 N), whose motor length only
     bounds their path, are down-weighted: slack and co-contraction then no longer bias the guess.
+
+    Starts: `theta0` (5,) alone if given, else three fixed postures (rest, working posture, deep flexion) plus
+    `extra_starts` (k, 5) (e.g. the previous frame's estimate: a warm start); all starts are solved together in one
+    batch and the best fit is kept. Each start stops when its step is below 1e-7 rad.
     """
     target, weight = np.asarray(length, float), np.ones(len(length))
     if tension is not None:
@@ -49,19 +58,29 @@ def theta_from_lengths(
         f = np.asarray(tension, float)
         target = target + wire.elongation(f) - wire.elongation(zero_tension_N)
         weight = np.where(f < 1.0, _SLACK_WEIGHT, 1.0)
-    if theta0 is None:  # several starts (rest, working posture, deep flexion): keep the best fit
-        starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
-        fits = [theta_from_lengths(geo, length, limits, s, iterations, tension, wire, zero_tension_N) for s in starts]
-        return min(fits, key=lambda t: float(np.linalg.norm(weight * (geo.motor_lengths(t) - target))))
-    theta = np.asarray(theta0, float).copy()
+    if theta0 is not None:
+        theta = np.atleast_2d(np.asarray(theta0, float)).copy()
+    else:
+        theta = np.deg2rad(np.array(_COLD_STARTS_DEG, float))
+        if extra_starts is not None:
+            theta = np.vstack([theta, np.atleast_2d(np.asarray(extra_starts, float))])
+    lo, hi = limits[:, 0], limits[:, 1]
+    active = np.ones(len(theta), bool)
+    damping = 1e-6 * np.eye(theta.shape[1])
     for _ in range(iterations):
-        r = weight * (geo.motor_lengths(theta) - target)
-        J = weight[:, None] * geo.jacobian(theta)
-        step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(5), J.T @ r)
-        theta = np.clip(theta - step, limits[:, 0], limits[:, 1])
-        if np.linalg.norm(step) < 1e-7:
+        lengths, jac = geo.motor_lengths_and_jacobian(theta[active])
+        r = weight * (lengths - target)  # (n, 10)
+        J = weight[:, None] * jac  # (n, 10, 5)
+        Jt = J.transpose(0, 2, 1)
+        step = np.linalg.solve(Jt @ J + damping, (Jt @ r[..., None]))[..., 0]
+        theta[active] = np.clip(theta[active] - step, lo, hi)
+        active[np.flatnonzero(active)[np.linalg.norm(step, axis=1) < 1e-7]] = False
+        if not active.any():
             break
-    return theta
+    if len(theta) == 1:
+        return theta[0]
+    fit = np.linalg.norm(weight * (geo.motor_lengths_and_jacobian(theta)[0] - target), axis=1)
+    return theta[int(np.argmin(fit))]
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 from calibration.files import Calibration, CameraIntrinsics, HandBoardSpec
 from calibration.transforms import invert, rotation_angle, transform_from_rvec
 from olfc.errors import OlfcError
+from stamp_task.board_region import PixelRegion, RegionConfig, project_points
 
 __all__ = [
     "BoardObservation",
@@ -208,6 +209,7 @@ class MarkerTracker:
         policy: flip rejection thresholds.
         max_reprojection_px: a pose reprojecting worse than this [px] is rejected.
         min_board_markers: fewest hand-board markers for a board pose.
+        region: board search region (`stamp_task.board_region`); None always searches the full frame.
     """
 
     def __init__(
@@ -216,11 +218,13 @@ class MarkerTracker:
         policy: FlipPolicy | None = None,
         max_reprojection_px: float = 1.5,
         min_board_markers: int = 1,
+        region: RegionConfig | None = RegionConfig(),
     ) -> None:
         self.calibration = calibration
         self.policy = policy or FlipPolicy()
         self.max_reprojection_px = max_reprojection_px
         self.min_board_markers = min_board_markers
+        self.region = region
         code = getattr(cv2.aruco, calibration.markers.dictionary, None)
         if not isinstance(code, int):
             raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
@@ -233,7 +237,20 @@ class MarkerTracker:
             params.cornerRefinementMethod = method
             self._detectors.append(cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params))
         self._expected_ids = {calibration.markers.desk_marker_id, *calibration.markers.hand_board.ids}
-        self.T_camera_board_prev: np.ndarray | None = None
+        self._board_corners = np.vstack([self.board.object_corners(i) for i in self.board.ids])  # (4n, 3) [m]
+        self.T_camera_board_prev = None
+        self.last_region: PixelRegion | None = None  # the crop the last `observe` used (None: the full frame)
+
+    @property
+    def T_camera_board_prev(self) -> np.ndarray | None:
+        """The last observed board pose (4, 4) [m] (flip prior, search region); setting it also sets or forgets the
+        last detected board corners."""
+        return self._T_camera_board_prev
+
+    @T_camera_board_prev.setter
+    def T_camera_board_prev(self, T: np.ndarray | None) -> None:
+        self._T_camera_board_prev = T
+        self._board_pixels_prev: np.ndarray | None = None
 
     def __repr__(self) -> str:
         c = self.calibration.camera
@@ -244,31 +261,55 @@ class MarkerTracker:
         """The hand board layout."""
         return self.calibration.markers.hand_board
 
-    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
-        """Marker corners per id (4, 2) [px] in an RGB (H, W, 3) or gray (H, W) uint8 image."""
+    def detect(self, image: np.ndarray, region: PixelRegion | None = None) -> dict[int, np.ndarray]:
+        """Marker corners per id (4, 2) [px, full image] in an RGB (H, W, 3) or gray (H, W) uint8 image, searched in
+        `region` only if given (the second detector then runs only for missing hand-board markers)."""
         img = np.asarray(image)
         cam = self.calibration.camera
         if img.ndim not in (2, 3) or img.shape[:2] != (cam.height, cam.width):
             raise VisionError(
                 f"image of shape {img.shape} does not match the calibrated {cam.width}x{cam.height} camera"
             )
+        if region is not None:
+            img = region.crop(img)
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+        shift = np.zeros(2) if region is None else region.offset
+        expected = self._expected_ids if region is None else set(self.board.ids)
         out: dict[int, np.ndarray] = {}
         for detector in self._detectors:
             corners, ids, _ = detector.detectMarkers(gray)
             if ids is not None:
                 for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
-                    out.setdefault(int(i), np.asarray(c, float).reshape(4, 2))  # first detector / duplicate wins
-            if self._expected_ids <= out.keys():
+                    out.setdefault(int(i), np.asarray(c, float).reshape(4, 2) + shift)  # first detector wins
+            if expected <= out.keys():
                 break
         return out
+
+    def board_region(self, T_camera_board: np.ndarray | None) -> PixelRegion | None:
+        """Search region around the board corners projected with `T_camera_board` and the last detected ones; None
+        when the region search is off or there is neither."""
+        cam = self.calibration.camera
+        points = [] if self._board_pixels_prev is None else [self._board_pixels_prev]
+        if T_camera_board is not None:
+            points.append(project_points(T_camera_board, self._board_corners, cam))
+        if self.region is None or not points:
+            return None
+        return PixelRegion.around(np.vstack(points), cam.width, cam.height, self.region)
 
     def observe(self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None) -> FrameObservation:
         """Detect markers and solve the desk-marker and hand-board poses in one image.
 
-        The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose.
+        The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose. With a
+        prior or a last detection (and `region` set), markers are searched in the board's region first; the full
+        frame is searched when the board is not observed there or its projected corners leave the region. The desk
+        marker is then reported only if it lies in the region (the full frame always reports it).
         """
-        corners = self.detect(image)
+        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
+        region, corners, board = self._observe_in_region(image, prior)
+        if region is None:
+            corners = self.detect(image)
+            board = self.observe_board(corners, prior)
+        self.last_region = region
         markers: dict[int, MarkerObservation] = {}
         rejected: dict[int, str] = {}
         desk = self.calibration.markers.desk_marker_id
@@ -280,11 +321,33 @@ class MarkerTracker:
                 markers[desk] = MarkerObservation(desk, T, err, corners[desk])
             else:
                 rejected[desk] = reason
-        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
-        board = self.observe_board(corners, prior)
         if board.observed:
             self.T_camera_board_prev = board.T_camera_board
+            self._board_pixels_prev = np.vstack([corners[i] for i in board.marker_ids])
         return FrameObservation(corners, markers, board, rejected)
+
+    def _observe_in_region(
+        self, image: np.ndarray, prior: np.ndarray | None
+    ) -> tuple[PixelRegion | None, dict[int, np.ndarray], BoardObservation | None]:
+        """Board search in the expected region and, when the board seen there reaches beyond it, once more in the
+        region around that board; (None, {}, None) when neither crop holds the observed board (or no region)."""
+        region = self.board_region(prior)
+        for _ in range(2):
+            if region is None or region.is_full_frame:
+                return None, {}, None
+            corners = self.detect(image, region)
+            board = self.observe_board(corners, prior)
+            if not board.observed:
+                return None, {}, None
+            pixels = self._board_pixels(board)
+            if region.holds(pixels, self.region.edge_px):
+                return region, corners, board
+            region = PixelRegion.around(pixels, region.width, region.height, self.region)
+        return None, {}, None
+
+    def _board_pixels(self, board: BoardObservation) -> np.ndarray:
+        """All board marker corners (4n, 2) [px] projected with the observed board pose."""
+        return project_points(board.T_camera_board, self._board_corners, self.calibration.camera)
 
     def observe_board(self, corners: dict[int, np.ndarray], T_prior: np.ndarray | None = None) -> BoardObservation:
         """Hand-board pose from all detected board corners in one solvePnP."""
