@@ -244,9 +244,20 @@ class _SerialChain:
                     self._ancestry[k, j - 1] = 1.0
                     j = self.parents[j - 1]
             self._local = np.array([p for _, p in self.site_local])  # (S, 3)
-        frames = self.joint_frames(q)
-        R = np.stack([np.broadcast_to(f[0], (q.shape[0], 3, 3)) for f in frames])  # (J+1, N, 3, 3)
-        P = np.stack([f[1] for f in frames])  # (J+1, N, 3)
+        n = q.shape[0]
+        R = np.empty((len(self.axes) + 1, n, 3, 3))  # joint frames as in `joint_frames`, hinge turns applied by
+        P = np.empty((len(self.axes) + 1, n, 3))  # mixing two columns (no (N, 3, 3) axis rotations built)
+        R[0], P[0] = np.eye(3), 0.0
+        c, s = np.cos(q), np.sin(q)
+        for j, (parent, (R_pj, p_pj), axis) in enumerate(zip(self.parents, self.placements, self.axes, strict=True)):
+            R0 = R[parent] @ R_pj
+            P[j + 1] = P[parent] + R[parent] @ p_pj
+            i1, i2 = [k for k in range(3) if k != axis]
+            ss = (1.0 if axis != 1 else -1.0) * s[:, j, None]  # Ry has the sine signs swapped
+            cc = c[:, j, None]
+            R[j + 1, :, :, axis] = R0[:, :, axis]
+            R[j + 1, :, :, i1] = cc * R0[:, :, i1] + ss * R0[:, :, i2]
+            R[j + 1, :, :, i2] = cc * R0[:, :, i2] - ss * R0[:, :, i1]
         pos = P[self.site_joint] + np.einsum("snab,sb->sna", R[self.site_joint], self._local)
         axis = np.stack([R[j + 1, :, :, ax] for j, ax in enumerate(self.axes)])  # (5, N, 3) world hinge axes
         lever = pos[:, None] - P[None, 1:]  # (S, 5, N, 3)

@@ -66,6 +66,10 @@ def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None, pro
     return cal, calibration_file
 
 
+#: Stages of one `stamp-estimate` frame in the printed split (frame = render + detect + estimate).
+_FRAME_STAGES = ("frame", "render", "detect", "estimate")
+
+
 @dataclass(frozen=True)
 class EstimateConfig:
     """Options of `stamp-estimate`: seeds, number of random postures, render size [px], frames to save."""
@@ -111,7 +115,8 @@ def run_estimation(
     camera = SceneCamera(arm.model, CAMERA_NAME, config.width, config.height)
     estimator = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits)
     rng = np.random.default_rng(config.seed)
-    rows, frame_ms, render_ms, detect_ms, ik_ms, saved = [], [], [], [], [], 0
+    rows, saved = [], 0
+    ms: dict[str, list[float]] = {k: [] for k in ("frame", "render", "detect", "estimate", "guess", "ik")}
     for k in tqdm(range(config.postures), desc="postures", leave=False, disable=not progress):
         theta_cmd = np.deg2rad(rng.uniform(POSTURE_BOX_DEG[:, 0], POSTURE_BOX_DEG[:, 1]))
         try:
@@ -125,10 +130,15 @@ def run_estimation(
         t1 = time.perf_counter()
         est = estimator.estimate(image, state)
         t2 = time.perf_counter()
-        frame_ms.append((t2 - t0) * 1e3)
-        render_ms.append((t1 - t0) * 1e3)
-        detect_ms.append(est.detect_s * 1e3)
-        ik_ms.append(est.ik_s * 1e3)
+        for key, seconds in (
+            ("frame", t2 - t0),
+            ("render", t1 - t0),
+            ("detect", est.detect_s),
+            ("estimate", t2 - t1 - est.detect_s),
+            ("guess", est.guess_s),
+            ("ik", est.ik_s),
+        ):
+            ms[key].append(seconds * 1e3)
         truth = arm.true_theta()
         err = None if est.theta is None else np.rad2deg(np.abs(est.theta - truth))
         rows.append(
@@ -143,6 +153,8 @@ def run_estimation(
                 "theta_init_deg": np.rad2deg(est.theta_init).tolist(),
                 "error_deg": None if err is None else err.tolist(),
                 "init_error_deg": np.rad2deg(np.abs(est.theta_init - truth)).tolist(),
+                "board_region": estimator.tracker.last_region is not None,
+                **{f"{key}_ms": values[-1] for key, values in ms.items()},
             }
         )
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
@@ -177,10 +189,9 @@ def run_estimation(
         "max_observed_error_deg": stat(observed_errs, np.max),
         "invalid_over_10deg": int(np.sum(observed_errs.max(axis=1) > 10.0)) if observed_errs.size else 0,
         "init_error_deg_median": stat(init_errs, np.median),
-        "frame_ms_median": stat(np.array(frame_ms), np.median),
-        "render_ms_median": stat(np.array(render_ms), np.median),
-        "detect_ms_median": stat(np.array(detect_ms), np.median),
-        "ik_ms_median": stat(np.array(ik_ms), np.median),
+        **{f"{key}_ms_median": stat(np.array(values), np.median) for key, values in ms.items()},
+        **{f"{key}_ms_p95": stat(np.array(values), lambda a: np.percentile(a, 95)) for key, values in ms.items()},
+        "board_region_fraction": sum(r["board_region"] for r in done) / max(1, len(done)),
         "frames": rows,
     }
     metrics = record.write(metrics)
@@ -236,6 +247,10 @@ def estimate_main(argv: list[str] | None = None) -> int:
         f"valid {m['valid_fraction'] * 100:.0f} % of {m['commanded']} postures; joint error median "
         f"{fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, max valid "
         f"{fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms -> {args.out / 'metrics.json'}"
+    )
+    print(
+        "frame ms median / p95: "
+        + ", ".join(f"{key} {fmt(m[f'{key}_ms_median'])} / {fmt(m[f'{key}_ms_p95'])}" for key in _FRAME_STAGES)
     )
     return 0
 

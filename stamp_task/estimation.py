@@ -40,6 +40,7 @@ def theta_from_lengths(
     wire: WireLaw | None = None,
     zero_tension_N: float = 20.0,
     extra_starts: np.ndarray | None = None,
+    step_tol: float = 1e-6,
 ) -> np.ndarray:
     """θ [rad] (5,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits.
 
@@ -50,7 +51,8 @@ def theta_from_lengths(
 
     Starts: `theta0` (5,) alone if given, else three fixed postures (rest, working posture, deep flexion) plus
     `extra_starts` (k, 5) (e.g. the previous frame's estimate: a warm start); all starts are solved together in one
-    batch and the best fit is kept. Each start stops when its step is below 1e-7 rad.
+    batch and the best fit is kept. A start stops when its step (after clipping to the limits) is below `step_tol`
+    [rad], or after `iterations` steps.
     """
     target, weight = np.asarray(length, float), np.ones(len(length))
     if tension is not None:
@@ -73,8 +75,10 @@ def theta_from_lengths(
         J = weight[:, None] * jac  # (n, 10, 5)
         Jt = J.transpose(0, 2, 1)
         step = np.linalg.solve(Jt @ J + damping, (Jt @ r[..., None]))[..., 0]
-        theta[active] = np.clip(theta[active] - step, lo, hi)
-        active[np.flatnonzero(active)[np.linalg.norm(step, axis=1) < 1e-7]] = False
+        moved = np.clip(theta[active] - step, lo, hi)
+        change = np.linalg.norm(moved - theta[active], axis=1)  # after clipping: a start held at a limit stops
+        theta[active] = moved
+        active[np.flatnonzero(active)[change < step_tol]] = False
         if not active.any():
             break
     if len(theta) == 1:
@@ -99,7 +103,9 @@ class EstimatorConfig:
 
 @dataclass(frozen=True)
 class JointEstimate:
-    """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]."""
+    """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]:
+    marker detection and board pose (`detect_s`), IK (`ik_s`), the muscle-length guess (`guess_s`), and everything
+    but detection (`estimate_s`: guess, prior pose, IK, checks)."""
 
     theta: np.ndarray | None
     valid: bool
@@ -109,6 +115,8 @@ class JointEstimate:
     frame: FrameObservation
     detect_s: float
     ik_s: float
+    guess_s: float = 0.0
+    estimate_s: float = 0.0
 
 
 class JointEstimator:
@@ -128,19 +136,25 @@ class JointEstimator:
         """Estimate θ from `image` (RGB) and `state.length`.
 
         `theta_prior` [rad] (5,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
-        for flip rejection and as the IK start (the guess is still computed and checked against).
+        for flip rejection, the board's search region and the IK start (warm start); it is also one more start of
+        the muscle-length fit (which keeps the best fit, so the guess equals the cold one unless the prior fits
+        the lengths better). The guess is still computed and checked against.
         """
         cfg, cal = self.config, self.tracker.calibration
-        theta_init = theta_from_lengths(self.geo, state.length, self.limits, tension=state.tension)
-        theta_start = theta_init if theta_prior is None else np.asarray(theta_prior, float)
-        # Prior board pose for flip rejection: predicted from the prior posture.
+        tg = time.perf_counter()
+        prior = None if theta_prior is None else np.asarray(theta_prior, float)
+        theta_init = theta_from_lengths(self.geo, state.length, self.limits, tension=state.tension, extra_starts=prior)
+        guess_s = time.perf_counter() - tg
+        theta_start = theta_init if prior is None else prior
+        # Prior board pose for flip rejection and the search region: predicted from the prior posture.
         T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_start) @ cal.T_hand_board
         t0 = time.perf_counter()
         frame = self.tracker.observe(image, T_camera_board_prior)
         t1 = time.perf_counter()
         board = frame.board
         if not board.observed:
-            return JointEstimate(None, False, f"not observed: {board.reason}", theta_init, None, frame, t1 - t0, 0.0)
+            reason = f"not observed: {board.reason}"
+            return JointEstimate(None, False, reason, theta_init, None, frame, t1 - t0, 0.0, guess_s, t0 - tg)
         ik = self.kin.ik(self.tracker.T_body_hand(board), theta_start, cfg.ik)
         t2 = time.perf_counter()
         reasons = []
@@ -161,4 +175,7 @@ class JointEstimator:
         if gap > cfg.max_prior_disagreement:
             what = "the muscle-length guess" + (" and the prior" if theta_prior is not None else "")
             reasons.append(f"{np.rad2deg(gap):.0f} deg from {what}")
-        return JointEstimate(ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1)
+        estimate_s = time.perf_counter() - tg - (t1 - t0)
+        return JointEstimate(
+            ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1, guess_s, estimate_s
+        )
