@@ -36,10 +36,10 @@ def vision_table(cal: dict, est: dict, sources: tuple[str, str]) -> list[str]:
     i, e, h = cal.get("intrinsics", {}), cal.get("extrinsics", {}), cal.get("hand_marker", {})
     c = est.get("config", {})
     frame = _num(est.get("frame_ms_median"), 0, " ms")
-    parts = ", ".join(
-        f"{name} {_num(est.get(key), 0)}"
-        for name, key in (("render", "render_ms_median"), ("detect", "detect_ms_median"), ("IK", "ik_ms_median"))
-    )
+    stages = ("render", "detect", "estimate")
+    parts = ", ".join(f"{name} {_num(est.get(f'{name}_ms_median'), 1)}" for name in stages)
+    parts_p95 = ", ".join(f"{name} {_num(est.get(f'{name}_ms_p95'), 1)}" for name in stages)
+    region = _num(_pct(est.get("board_region_fraction")), 0, " %")
     median, p95 = est.get("joint_error_deg_median"), est.get("joint_error_deg_p95")
     frame_ok = est.get("frame_ms_median") is not None and est["frame_ms_median"] <= 30.0
     rows = [
@@ -76,8 +76,14 @@ def vision_table(cal: dict, est: dict, sources: tuple[str, str]) -> list[str]:
         ),
         (
             "frame time median",
-            f"{frame} ({parts}; rest: the muscle-length guess)",
+            f"{frame} (render + detect + estimate medians: {parts} ms; board found in its search region in "
+            f"{region} of the frames)",
             "≤ 30 ms" + ("" if frame_ok else ": not met"),
+        ),
+        (
+            "frame time p95",
+            f"{_num(est.get('frame_ms_p95'), 0, ' ms')} ({parts_p95} ms)",
+            "—",
         ),
     ]
     return [

@@ -60,3 +60,16 @@ def test_vectorised_kinematics_match_pinocchio(rng):
     q = _random_postures(rng, 40)
     np.testing.assert_allclose(geo.lengths(q), np.array([geo.lengths_pinocchio(x) for x in q]), atol=1e-12)
     np.testing.assert_allclose(geo.jacobian(q), geo.jacobian_pinocchio(q), atol=1e-12)
+
+
+def test_fused_lengths_and_jacobian_equal_the_separate_ones(rng, geo):
+    """motor_lengths_and_jacobian (one pass, batched) equals motor_lengths and jacobian, offset included, for 1 and
+    3 postures."""
+    q = _random_postures(rng, 3)
+    lengths, jac = geo.motor_lengths_and_jacobian(q)
+    assert lengths.shape == (3, 10) and jac.shape == (3, 10, 5)
+    np.testing.assert_allclose(lengths, np.array([geo.motor_lengths(x) for x in q]), atol=1e-12)
+    np.testing.assert_allclose(jac, np.array([geo.jacobian_pinocchio(x) for x in q]), atol=1e-12)
+    one_l, one_j = geo.motor_lengths_and_jacobian(q[0])
+    np.testing.assert_allclose(one_l[0], geo.motor_lengths(q[0]), atol=1e-12)
+    np.testing.assert_allclose(one_j[0], geo.jacobian(q[0]), atol=1e-12)

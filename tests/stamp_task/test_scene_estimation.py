@@ -9,7 +9,7 @@ from calibration.transforms import invert, transform_errors
 from olfc.geometric import GeometricModel
 from olfc.protocol import command_posture
 from olfc.sim import SimArmConfig, SimulatedArm
-from stamp_task.estimation import JointEstimator
+from stamp_task.estimation import JointEstimator, theta_from_lengths
 from stamp_task.routine import WAYPOINTS_DEG
 from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
 from stamp_task.truth import true_intrinsics, true_site_pose, true_T_body_camera, true_T_world_camera
@@ -58,6 +58,59 @@ def test_board_observed_and_pose_close_to_truth(visible):
     assert frame.board.observed, frame.board.reason
     dp, dr = transform_errors(frame.board.T_camera_board, T_true)
     assert dp < 0.010 and np.rad2deg(dr) < 3.0
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.03, 0.3])
+def test_board_region_gives_the_full_frame_result(visible, offset_m):
+    """With the prior board pose at the truth the board is found in a crop; with the prior 3 cm off (region cuts
+    the board: searched again around it) or 30 cm off (region misses it: full-frame fallback) the result still is
+    the board pose of a full-frame-only tracker, within 0.1 mm / 0.01°."""
+    arm, _, cal, _, image = visible
+    T_true = invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data)
+    T_prior = T_true.copy()
+    T_prior[:3, 3] += np.array([1.0, 0.0, 0.0]) * offset_m
+    full = MarkerTracker(cal, region=None).observe(image, T_prior)
+    tracker = MarkerTracker(cal)
+    frame = tracker.observe(image, T_prior)
+    assert full.board.observed and frame.board.observed, frame.board.reason
+    assert frame.board.marker_ids == full.board.marker_ids
+    dp, dr = transform_errors(frame.board.T_camera_board, full.board.T_camera_board)
+    assert dp < 1e-4 and np.rad2deg(dr) < 0.01
+    region = tracker.last_region
+    if offset_m == 0.0:
+        assert region is not None and (region.x1 - region.x0) * (region.y1 - region.y0) < 0.25 * W * H
+    if offset_m == 0.3:
+        assert region is None  # the region near the wrong prior held no board
+    # the next frame searches around the board just found, even without a prior
+    tracker.observe(image)
+    assert tracker.last_region is not None
+
+
+def test_warm_start_equals_cold_start(visible):
+    """The muscle-length guess with the prior (truth + 4°) as an extra start equals the cold guess within 1e-4°,
+    and the estimate with that prior equals the one without within 0.01° (both valid)."""
+    arm, geo, cal, state, image = visible
+    limits = arm.joint_limits
+    prior = arm.true_theta() + np.deg2rad(4.0)
+    cold = theta_from_lengths(geo, state.length, limits, tension=state.tension)
+    warm = theta_from_lengths(geo, state.length, limits, tension=state.tension, extra_starts=prior)
+    assert np.rad2deg(np.abs(warm - cold)).max() < 1e-4
+    estimator = JointEstimator(MarkerTracker(cal), geo, limits)
+    est_cold = estimator.estimate(image, state)
+    estimator.tracker.T_camera_board_prev = None
+    est_warm = estimator.estimate(image, state, theta_prior=prior)
+    assert est_cold.valid and est_warm.valid, (est_cold.reason, est_warm.reason)
+    assert np.rad2deg(np.abs(est_warm.theta - est_cold.theta)).max() < 0.01
+
+
+def test_batched_guess_is_the_best_of_the_single_starts(visible):
+    """The cold guess (three starts solved in one batch) equals one of the three starts run alone."""
+    arm, geo, _, state, _ = visible
+    limits = arm.joint_limits
+    starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
+    singles = [theta_from_lengths(geo, state.length, limits, s, tension=state.tension) for s in starts]
+    batched = theta_from_lengths(geo, state.length, limits, tension=state.tension)
+    assert min(np.abs(batched - s).max() for s in singles) < 1e-9
 
 
 def test_estimate_close_to_truth():
@@ -129,3 +182,22 @@ def test_gimbal_mount_puts_the_face_on_two_spring_hinges():
         rigid.model.body("stamp_face_plate")
     with pytest.raises(ValueError, match="gimbal"):
         SceneConfig(stamp_gimbal_stiffness=-1.0)
+
+
+def test_stamp_estimate_reports_the_frame_split(tmp_path):
+    """`run_estimation` (2 postures, 640x480, true calibration) records render / detect / estimate ms (median and
+    p95) and per frame; each frame's time is the sum of its three stages."""
+    from calibration.files import save_calibration
+    from stamp_task.cli import EstimateConfig, run_estimation
+
+    cfg = SceneConfig(width=W, height=H)
+    arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)
+    save_calibration(tmp_path / "cal.json", _true_calibration(arm, cfg))
+    m = run_estimation(
+        EstimateConfig(postures=2, width=W, height=H, saved_frames=0), tmp_path / "o", tmp_path / "cal.json", False
+    )
+    for stage in ("frame", "render", "detect", "estimate"):
+        assert m[f"{stage}_ms_median"] > 0 and m[f"{stage}_ms_p95"] >= m[f"{stage}_ms_median"]
+    assert 0.0 <= m["board_region_fraction"] <= 1.0
+    for row in (r for r in m["frames"] if r["commanded"]):
+        assert row["frame_ms"] == pytest.approx(row["render_ms"] + row["detect_ms"] + row["estimate_ms"])
