@@ -164,8 +164,8 @@ class MarkerTracker:
 
     @property
     def T_camera_board_prev(self) -> np.ndarray | None:
-        """The last observed board pose (4, 4) [m] (flip prior, search region); setting it also sets or forgets the
-        last detected board corners."""
+        """The last observed board pose (4, 4) [m] (flip prior, search region). Setting it forgets the last detected
+        board corners (`observe` records them with the pose)."""
         return self._T_camera_board_prev
 
     @T_camera_board_prev.setter
