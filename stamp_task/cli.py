@@ -125,16 +125,14 @@ def run_estimation(
             rows.append({"index": k, "commanded": False, "reason": str(exc)})
             continue
         estimator.tracker.T_camera_board_prev = None  # postures are unrelated: no temporal prior
-        t0 = time.perf_counter()
-        image = camera.render(arm.data)
+        t0 = time.perf_counter()  # the camera renders the board's search region only while that holds the board
+        est = estimator.estimate_from(lambda region: camera.render(arm.data, region), state)
         t1 = time.perf_counter()
-        est = estimator.estimate(image, state)
-        t2 = time.perf_counter()
         for key, seconds in (
-            ("frame", t2 - t0),
-            ("render", t1 - t0),
+            ("frame", t1 - t0),
+            ("render", est.render_s),
             ("detect", est.detect_s),
-            ("estimate", t2 - t1 - est.detect_s),
+            ("estimate", t1 - t0 - est.render_s - est.detect_s),
             ("guess", est.guess_s),
             ("ik", est.ik_s),
         ):
@@ -158,7 +156,7 @@ def run_estimation(
             }
         )
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
-            img = estimator.tracker.draw(image, est.frame)
+            img = estimator.tracker.draw(camera.render(arm.data), est.frame)  # the whole frame, untimed
             cv2.imwrite(str(out_dir / f"frame_{k:03d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
             saved += 1
     camera.close()

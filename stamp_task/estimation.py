@@ -9,6 +9,7 @@ residual, the posture is well conditioned and θ_est agrees with the muscle-leng
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,7 @@ import numpy as np
 from olfc.body import BodyState
 from olfc.geometric import GeometricModel
 from olfc.sim.muscle import WireLaw
+from stamp_task.board_region import PixelRegion
 from stamp_task.kinematics import ArmKinematics, IKConfig, IKResult
 from stamp_task.vision import FrameObservation, MarkerTracker
 
@@ -104,8 +106,9 @@ class EstimatorConfig:
 @dataclass(frozen=True)
 class JointEstimate:
     """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]:
-    marker detection and board pose (`detect_s`), IK (`ik_s`), the muscle-length guess (`guess_s`), and everything
-    but detection (`estimate_s`: guess, prior pose, IK, checks)."""
+    marker detection and board pose (`detect_s`), IK (`ik_s`), the muscle-length guess (`guess_s`), everything
+    but detection and capture (`estimate_s`: guess, prior pose, IK, checks), and the capture (`render_s`, only
+    `JointEstimator.estimate_from` captures)."""
 
     theta: np.ndarray | None
     valid: bool
@@ -117,6 +120,7 @@ class JointEstimate:
     ik_s: float
     guess_s: float = 0.0
     estimate_s: float = 0.0
+    render_s: float = 0.0
 
 
 class JointEstimator:
@@ -133,13 +137,49 @@ class JointEstimator:
         return f"JointEstimator({self.tracker!r})"
 
     def estimate(self, image: np.ndarray, state: BodyState, theta_prior: np.ndarray | None = None) -> JointEstimate:
-        """Estimate θ from `image` (RGB) and `state.length`.
+        """Estimate θ from `image` (RGB, the whole frame) and `state.length`.
 
         `theta_prior` [rad] (5,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
         for flip rejection, the board's search region and the IK start (warm start); it is also one more start of
         the muscle-length fit (which keeps the best fit, so the guess equals the cold one unless the prior fits
         the lengths better). The guess is still computed and checked against.
         """
+        return self._estimate(lambda T_prior: (self.tracker.observe(image, T_prior), 0.0), state, theta_prior)
+
+    def estimate_from(
+        self,
+        capture: Callable[[PixelRegion | None], np.ndarray],
+        state: BodyState,
+        theta_prior: np.ndarray | None = None,
+    ) -> JointEstimate:
+        """Like `estimate`, but the image is asked for: `capture(region)` returns the image of that region of the
+        frame, `capture(None)` the whole frame (e.g. `SceneCamera.render(data, region)`). Only the board's search
+        region is captured while it holds the board; otherwise the whole frame. `render_s` is the capture time."""
+
+        def observe(T_prior: np.ndarray) -> tuple[FrameObservation, float]:
+            region = self.tracker.board_region(T_prior)
+            render_s = 0.0
+            if region is not None and not region.is_full_frame:
+                t0 = time.perf_counter()
+                crop = capture(region)
+                render_s = time.perf_counter() - t0
+                frame = self.tracker.observe_region(crop, region, T_prior)
+                if frame is not None:
+                    return frame, render_s
+            t0 = time.perf_counter()
+            image = capture(None)
+            render_s += time.perf_counter() - t0
+            return self.tracker.observe(image, T_prior, search_region=False), render_s
+
+        return self._estimate(observe, state, theta_prior)
+
+    def _estimate(
+        self,
+        observe: Callable[[np.ndarray], tuple[FrameObservation, float]],
+        state: BodyState,
+        theta_prior: np.ndarray | None,
+    ) -> JointEstimate:
+        """θ_est with `observe(T_camera_board_prior)` → (frame observation, seconds of it spent capturing)."""
         cfg, cal = self.config, self.tracker.calibration
         tg = time.perf_counter()
         prior = None if theta_prior is None else np.asarray(theta_prior, float)
@@ -149,12 +189,15 @@ class JointEstimator:
         # Prior board pose for flip rejection and the search region: predicted from the prior posture.
         T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_start) @ cal.T_hand_board
         t0 = time.perf_counter()
-        frame = self.tracker.observe(image, T_camera_board_prior)
+        frame, render_s = observe(T_camera_board_prior)
         t1 = time.perf_counter()
+        detect_s = t1 - t0 - render_s
         board = frame.board
         if not board.observed:
             reason = f"not observed: {board.reason}"
-            return JointEstimate(None, False, reason, theta_init, None, frame, t1 - t0, 0.0, guess_s, t0 - tg)
+            return JointEstimate(
+                None, False, reason, theta_init, None, frame, detect_s, 0.0, guess_s, t0 - tg, render_s
+            )
         ik = self.kin.ik(self.tracker.T_body_hand(board), theta_start, cfg.ik)
         t2 = time.perf_counter()
         reasons = []
@@ -177,5 +220,15 @@ class JointEstimator:
             reasons.append(f"{np.rad2deg(gap):.0f} deg from {what}")
         estimate_s = time.perf_counter() - tg - (t1 - t0)
         return JointEstimate(
-            ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1, guess_s, estimate_s
+            ik.q,
+            not reasons,
+            "; ".join(reasons),
+            theta_init,
+            ik,
+            frame,
+            detect_s,
+            t2 - t1,
+            guess_s,
+            estimate_s,
+            render_s,
         )

@@ -9,21 +9,16 @@ A frame without a usable marker gives `observed=False` and a reason, never an Op
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from dataclasses import dataclass, field
 
 import cv2
-import mujoco
 import numpy as np
 
 from calibration.files import Calibration, HandBoardSpec
 from calibration.transforms import invert
-from olfc.errors import OlfcError
 from stamp_task.board_region import PixelRegion, RegionConfig, project_points
 from stamp_task.planar_pose import FlipPolicy, select_planar_solution, solve_planar_pose
+from stamp_task.scene_camera import SceneCamera, VisionError
 
 __all__ = [
     "BoardObservation",
@@ -36,54 +31,6 @@ __all__ = [
     "select_planar_solution",
     "solve_planar_pose",
 ]
-
-
-class VisionError(OlfcError):
-    """Rendering or vision set-up failed (bad image, bad camera, bad calibration for this camera)."""
-
-
-def _ensure_egl_renderer() -> None:
-    """Use EGL for MuJoCo's Renderer even if `mujoco` was imported before MUJOCO_GL was set.
-
-    MuJoCo picks its GL backend once, at import. When another module imported it first without
-    MUJOCO_GL (glfw, which fails headless), switch the classic renderer to the EGL context.
-    """
-    from mujoco.rendering.classic import renderer as classic
-
-    if os.environ.get("MUJOCO_GL", "egl").lower() != "egl":
-        return
-    from mujoco.egl import GLContext
-
-    if classic.gl_context.GLContext is not GLContext:
-        classic.gl_context.GLContext = GLContext
-
-
-class SceneCamera:
-    """One off-screen renderer of a named MuJoCo camera, created once and reused (RGB uint8 images)."""
-
-    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int) -> None:
-        if model.vis.global_.offwidth < width or model.vis.global_.offheight < height:
-            raise VisionError(
-                f"render {width}x{height} px exceeds the model's offscreen framebuffer "
-                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight} px"
-            )
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
-            raise VisionError(f"the model has no camera named {camera!r}")
-        _ensure_egl_renderer()
-        self.camera, self.width, self.height = camera, width, height
-        self._renderer = mujoco.Renderer(model, height, width)
-
-    def __repr__(self) -> str:
-        return f"SceneCamera({self.camera!r}, {self.width}x{self.height})"
-
-    def render(self, data: mujoco.MjData) -> np.ndarray:
-        """RGB image (H, W, 3) uint8 of the current state of `data` (kinematics must be up to date)."""
-        self._renderer.update_scene(data, self.camera)
-        return self._renderer.render()
-
-    def close(self) -> None:
-        """Free the GL context."""
-        self._renderer.close()
 
 
 @dataclass(frozen=True)
@@ -182,16 +129,23 @@ class MarkerTracker:
         """The hand board layout."""
         return self.calibration.markers.hand_board
 
-    def detect(self, image: np.ndarray, region: PixelRegion | None = None) -> dict[int, np.ndarray]:
+    def detect(
+        self, image: np.ndarray, region: PixelRegion | None = None, cropped: bool = False
+    ) -> dict[int, np.ndarray]:
         """Marker corners per id (4, 2) [px, full image] in an RGB (H, W, 3) or gray (H, W) uint8 image, searched in
-        `region` only if given (the second detector then runs only for missing hand-board markers)."""
+        `region` only if given (the second detector then runs only for missing hand-board markers). `cropped`: the
+        image is that region of the frame already (a region render), not the whole frame."""
         img = np.asarray(image)
         cam = self.calibration.camera
-        if img.ndim not in (2, 3) or img.shape[:2] != (cam.height, cam.width):
+        shape = (cam.height, cam.width)
+        if cropped and region is not None:
+            shape = (region.y1 - region.y0, region.x1 - region.x0)
+        if img.ndim not in (2, 3) or img.shape[:2] != shape:
             raise VisionError(
                 f"image of shape {img.shape} does not match the calibrated {cam.width}x{cam.height} camera"
+                + ("" if shape == (cam.height, cam.width) else f" region {shape[1]}x{shape[0]}")
             )
-        if region is not None:
+        if region is not None and not cropped:
             img = region.crop(img)
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
         shift = np.zeros(2) if region is None else region.offset
@@ -217,20 +171,27 @@ class MarkerTracker:
             return None
         return PixelRegion.around(np.vstack(points), cam.width, cam.height, self.region)
 
-    def observe(self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None) -> FrameObservation:
+    def observe(
+        self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None, search_region: bool = True
+    ) -> FrameObservation:
         """Detect markers and solve the desk-marker and hand-board poses in one image.
 
         The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose. With a
         prior or a last detection (and `region` set), markers are searched in the board's region first; the full
         frame is searched when the board is not observed there or its projected corners leave the region. The desk
         marker is then reported only if it lies in the region (the full frame always reports it).
+        `search_region=False` searches the full frame only.
         """
         prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
-        region, corners, board = self._observe_in_region(image, prior)
+        region, corners, board = self._observe_in_region(image, prior) if search_region else (None, {}, None)
         if region is None:
             corners = self.detect(image)
             board = self.observe_board(corners, prior)
         self.last_region = region
+        return self._frame(corners, board)
+
+    def _frame(self, corners: dict[int, np.ndarray], board: BoardObservation) -> FrameObservation:
+        """The frame's observation: the desk marker's pose if detected; remembers an observed board."""
         markers: dict[int, MarkerObservation] = {}
         rejected: dict[int, str] = {}
         desk = self.calibration.markers.desk_marker_id
@@ -246,6 +207,19 @@ class MarkerTracker:
             self.T_camera_board_prev = board.T_camera_board
             self._board_pixels_prev = np.vstack([corners[i] for i in board.marker_ids])
         return FrameObservation(corners, markers, board, rejected)
+
+    def observe_region(
+        self, crop: np.ndarray, region: PixelRegion, T_camera_board_prior: np.ndarray | None = None
+    ) -> FrameObservation | None:
+        """Like `observe`, on `crop`, the image of `region` only (e.g. `SceneCamera.render(data, region)`); None when
+        the region does not hold the observed board: then observe the full frame."""
+        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
+        corners = self.detect(crop, region, cropped=True)
+        board = self.observe_board(corners, prior)
+        if not (board.observed and region.holds(self._board_pixels(board), (self.region or RegionConfig()).edge_px)):
+            return None
+        self.last_region = region
+        return self._frame(corners, board)
 
     def _observe_in_region(
         self, image: np.ndarray, prior: np.ndarray | None
