@@ -201,3 +201,48 @@ def test_stamp_estimate_reports_the_frame_split(tmp_path):
     assert 0.0 <= m["board_region_fraction"] <= 1.0
     for row in (r for r in m["frames"] if r["commanded"]):
         assert row["frame_ms"] == pytest.approx(row["render_ms"] + row["detect_ms"] + row["estimate_ms"])
+
+
+def test_region_render_equals_the_full_render_crop():
+    """`SceneCamera.render(data, region)` gives the full render's pixels of that region within one grey level, for
+    a region in the middle and one on the image border; a region of another frame size is refused."""
+    from stamp_task.board_region import PixelRegion
+    from stamp_task.vision import VisionError
+
+    arm, _, _, _, _ = _setup(True)
+    camera = SceneCamera(arm.model, CAMERA_NAME, W, H)
+    full = camera.render(arm.data)
+    for region in (PixelRegion(200, 150, 330, 260, W, H), PixelRegion(0, 400, 90, 480, W, H)):
+        crop = camera.render(arm.data, region)
+        assert crop.shape == (region.y1 - region.y0, region.x1 - region.x0, 3)
+        assert np.abs(crop.astype(int) - region.crop(full).astype(int)).max() <= 1
+    with pytest.raises(VisionError, match="region"):
+        camera.render(arm.data, PixelRegion(0, 0, 10, 10, 2 * W, 2 * H))
+    camera.close()
+
+
+@pytest.mark.parametrize("prior_offset_deg", [None, 40.0])
+def test_estimate_from_region_capture_equals_the_full_frame_estimate(visible, prior_offset_deg):
+    """`estimate_from` (capturing the board's search region, the whole frame only if needed) gives the θ_est of
+    `estimate` on the whole frame within 0.01°: with the muscle-length guess as prior it captures only the region;
+    with a prior 40° off on every joint the region misses the board and it captures the whole frame as well."""
+    arm, geo, cal, state, image = visible
+    camera = SceneCamera(arm.model, CAMERA_NAME, W, H)
+    asked = []
+
+    def capture(region):
+        asked.append(region)
+        return camera.render(arm.data, region)
+
+    prior = None if prior_offset_deg is None else arm.true_theta() + np.deg2rad(prior_offset_deg)
+    full = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits).estimate(image, state, prior)
+    est = JointEstimator(MarkerTracker(cal), geo, arm.joint_limits).estimate_from(capture, state, prior)
+    camera.close()
+    assert est.theta is not None and full.theta is not None, (est.reason, full.reason)
+    assert est.valid == full.valid
+    assert np.rad2deg(np.abs(est.theta - full.theta)).max() < 0.01
+    assert est.render_s > 0.0
+    if prior_offset_deg is None:
+        assert len(asked) == 1 and asked[0] is not None
+    else:
+        assert asked[-1] is None
