@@ -69,6 +69,8 @@ class SceneCamera:
                 f"region of a {region.width}x{region.height} frame for a {self.width}x{self.height} camera"
             )
         r, W, H = self._renderer, self.width, self.height
+        if not all(hasattr(r, a) for a in ("_scene", "_mjr_context", "_gl_context")):  # another mujoco.Renderer
+            return region.crop(r.render())
         for cam in r._scene.camera:  # the frustum's near-plane window narrowed to the region's pixels
             half_w = cam.frustum_width or (cam.frustum_top - cam.frustum_bottom) / 2.0 * W / H  # 0: from the aspect
             left, span_x = cam.frustum_center - half_w, 2.0 * half_w
@@ -79,7 +81,8 @@ class SceneCamera:
             cam.frustum_top = bottom + span_y * (H - region.y0) / H
         rect = mujoco.MjrRect(0, 0, region.x1 - region.x0, region.y1 - region.y0)
         out = np.empty((rect.height, rect.width, 3), np.uint8)
-        r._gl_context.make_current()
+        if r._gl_context is not None:
+            r._gl_context.make_current()
         mujoco.mjr_render(rect, r._scene, r._mjr_context)
         mujoco.mjr_readPixels(out, None, rect, r._mjr_context)
         return np.ascontiguousarray(out[::-1])  # GL rows run up
