@@ -36,7 +36,7 @@ from olfc.envs.observation import observation, observation_space
 from olfc.envs.render import FreeCameraRenderer
 from olfc.errors import ConfigError, TensionLimitError
 from olfc.geometric import GeometricModel
-from olfc.protocol import THETA_0_DEG, ProtocolConfig, TransitionObserver, feedback_step
+from olfc.protocol import ProtocolConfig, TransitionObserver, feedback_step
 from olfc.sim import SimArmConfig, SimulatedArm
 
 __all__ = ["MusculoskeletalArmEnv"]
@@ -62,12 +62,14 @@ class MusculoskeletalArmEnv(gym.Env):
 
     Args:
         body_seed: seed of the simulated body's manufacturing errors (a reset option can change it).
-        target_deg: θ_ref [deg], one angle per joint (default: the paper's θ_0).
+        target_deg: θ_ref [deg], one angle per joint (None: the design's reference posture, the paper's θ_0 on
+            the default design).
         n_trial: feedback steps before `truncated` (default: the protocol's N_trial^max).
         tolerance_deg: `terminated` once ‖θ_ref − θ‖₂ ≤ this [deg]; None: never (every trial runs, as in the
             protocol).
-        protocol: C_length, command duration, f_const, start box, soft tension limit, body-health check.
-        body_config: `olfc.sim.SimArmConfig` overrides (e.g. `payload_kg`), passed to the body factory.
+        protocol: C_length, command duration, f_const, start box, soft tension limit, body-health check (None: the
+            protocol's defaults with the design's start box).
+        body_config: `olfc.sim.SimArmConfig` overrides (e.g. `payload_kg`, `design`), passed to the body factory.
         learner: an online learner (`olfc.protocol.TransitionObserver`) that observes every executed step, or None.
         render_mode: None or "rgb_array" (a free camera beside the body; `width` × `height` [px]).
     """
@@ -79,7 +81,7 @@ class MusculoskeletalArmEnv(gym.Env):
     def __init__(
         self,
         body_seed: int = 0,
-        target_deg: Sequence[float] | None = THETA_0_DEG,
+        target_deg: Sequence[float] | None = None,
         n_trial: int | None = None,
         tolerance_deg: float | None = TOLERANCE_DEG,
         protocol: ProtocolConfig | None = None,
@@ -89,7 +91,9 @@ class MusculoskeletalArmEnv(gym.Env):
         width: int = 480,
         height: int = 360,
     ) -> None:
-        self.protocol = protocol or ProtocolConfig()
+        self.body_config = dict(body_config or {})
+        design = SimArmConfig(**self.body_config).get_design()
+        self.protocol = protocol or ProtocolConfig(start_range_deg=design.start_range_deg.copy())
         if not isinstance(self.protocol, ProtocolConfig):
             raise ConfigError(f"protocol must be an olfc.protocol.ProtocolConfig, got {self.protocol!r}")
         self.n_trial = self.protocol.n_trial_max if n_trial is None else _count("n_trial", n_trial, 1)
@@ -100,7 +104,6 @@ class MusculoskeletalArmEnv(gym.Env):
             raise ConfigError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.tolerance_deg, self.render_mode, self.width, self.height = tolerance_deg, render_mode, width, height
         self.body_seed = _count("body_seed", body_seed, 0)
-        self.body_config = dict(body_config or {})
         self.learner = learner
         self._renderer: FreeCameraRenderer | None = None
         self._sensor_seed = 0
@@ -132,7 +135,8 @@ class MusculoskeletalArmEnv(gym.Env):
 
     def _initial_target(self, target_deg: Sequence[float] | None) -> np.ndarray:
         """θ_ref [rad] of the constructor's `target_deg`."""
-        return self._target_rad(THETA_0_DEG if target_deg is None else target_deg, "target_deg")
+        default = self.body.design.reference_posture_deg
+        return self._target_rad(default if target_deg is None else target_deg, "target_deg")
 
     def _start_episode(self, options: dict) -> BodyState:
         """Reach the start posture, then the N_trial = 0 feed-forward move (sets `_stop` on a tension stop)."""

@@ -39,6 +39,21 @@ def test_check_env_passes_for_the_arm():
     assert check_env_warnings("olfc/MusculoskeletalArm-v0", render_mode="rgb_array", width=64, height=48) == []
 
 
+def test_check_env_passes_for_the_second_design():
+    """The environment on `olfc.designs()[1]`: its sizes, the design's reference posture as θ_ref and its start box,
+    and Gymnasium's checker passes."""
+    name = olfc.designs()[1]
+    design = olfc.get_design(name)
+    kwargs = {"body_config": {"design": name}, "render_mode": "rgb_array", "width": 64, "height": 48}
+    assert check_env_warnings("olfc/MusculoskeletalArm-v0", **kwargs) == []
+    env = gymnasium.make("olfc/MusculoskeletalArm-v0", body_config={"design": name})
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.shape == (design.n_muscles,) and obs["theta"].shape == (design.n_joints,)
+    assert np.allclose(np.rad2deg(obs["theta_ref"]), design.reference_posture_deg)
+    assert np.allclose(env.unwrapped.protocol.start_range_deg, design.start_range_deg)
+    env.close()
+
+
 def test_spaces_come_from_the_body():
     """Action: Δl [m] per muscle of the body, bounded by C_length; observation: θ, θ_ref per joint, l, l_ref, f and
     slack per muscle, float64; the rendered frame has the asked size."""
