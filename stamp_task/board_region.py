@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from calibration.files import CameraIntrinsics
+from calibration.transforms import rvec_tvec
 
 __all__ = ["PixelRegion", "RegionConfig", "project_points"]
 
@@ -96,8 +97,8 @@ def project_points(T_camera_object: np.ndarray, points: np.ndarray, camera: Came
     at or behind the camera plane. Pinhole with the calibration's distortion."""
     pts = np.asarray(points, float).reshape(-1, 3)
     p_cam = pts @ T_camera_object[:3, :3].T + T_camera_object[:3, 3]
-    rvec, _ = cv2.Rodrigues(np.ascontiguousarray(T_camera_object[:3, :3]))
-    uv, _ = cv2.projectPoints(pts, rvec, T_camera_object[:3, 3].reshape(3, 1), camera.matrix, camera.dist)
+    rvec, tvec = rvec_tvec(T_camera_object)
+    uv, _ = cv2.projectPoints(pts, rvec, tvec, camera.matrix, camera.dist)
     uv = uv.reshape(-1, 2)
     uv[p_cam[:, 2] <= 1e-6] = np.nan
     return uv

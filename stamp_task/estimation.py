@@ -15,21 +15,31 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from olfc.body import BodyState
+from olfc.design import Design
 from olfc.geometric import GeometricModel
 from olfc.sim.muscle import WireLaw
 from stamp_task.board_region import PixelRegion
 from stamp_task.kinematics import ArmKinematics, IKConfig, IKResult
 from stamp_task.vision import FrameObservation, MarkerTracker
 
-__all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_lengths"]
+__all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "cold_starts", "theta_from_lengths"]
 
 
 #: Weight of a slack muscle's length in the muscle-length fit (its motor length only bounds its path).
 _SLACK_WEIGHT = 0.3
 
 
-#: Starts of the cold muscle-length fit [deg]: rest, working posture, deep flexion.
-_COLD_STARTS_DEG = ((0, 0, 0, 0, 0), (30, -30, 30, -60, 30), (30, -30, 30, -100, 30))
+def cold_starts(design: Design) -> np.ndarray:
+    """Starts (3, n_joints) [rad] of the cold muscle-length fit: rest (θ = 0 within the joint limits), the design's
+    reference posture θ_0, and deep flexion (θ_0 with its widest-ranging joint at the end of the start box farther
+    from rest; on the default arm the elbow at -100°)."""
+    rest = np.clip(np.zeros(design.n_joints), design.joint_limits[:, 0], design.joint_limits[:, 1])
+    reference = np.deg2rad(np.asarray(design.reference_posture_deg, float))
+    box = np.deg2rad(np.asarray(design.start_range_deg, float))
+    j = int(np.argmax(box[:, 1] - box[:, 0]))
+    flexed = reference.copy()
+    flexed[j] = box[j, int(np.argmax(np.abs(box[j])))]
+    return np.vstack([rest, reference, flexed])
 
 
 def theta_from_lengths(
@@ -44,17 +54,18 @@ def theta_from_lengths(
     extra_starts: np.ndarray | None = None,
     step_tol: float = 1e-6,
 ) -> np.ndarray:
-    """θ [rad] (5,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits.
+    """θ [rad] (J,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits
+    (J joints, M muscles of `geo.design`).
 
-    Without `tension` the motor lengths `length` [m] (10,) are matched to `geo.motor_lengths(θ)`. With the measured
-    tensions [N] (10,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
+    Without `tension` the motor lengths `length` [m] (M,) are matched to `geo.motor_lengths(θ)`. With the measured
+    tensions [N] (M,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
     (relative to the x(f_zero) of the zero-posture calibration), and slack muscles (< 1 N), whose motor length only
     bounds their path, are down-weighted: slack and co-contraction then no longer bias the guess.
 
-    Starts: `theta0` (5,) alone if given, else three fixed postures (rest, working posture, deep flexion) plus
-    `extra_starts` (k, 5) (e.g. the previous frame's estimate: a warm start); all starts are solved together in one
-    batch and the best fit is kept. A start stops when its step (after clipping to the limits) is below `step_tol`
-    [rad], or after `iterations` steps.
+    Starts: `theta0` (J,) alone if given, else the design's three `cold_starts` (rest, reference posture, deep
+    flexion) plus `extra_starts` (k, J) (e.g. the previous frame's estimate: a warm start); all starts are solved
+    together in one batch and the best fit is kept. A start stops when its step (after clipping to the limits) is
+    below `step_tol` [rad], or after `iterations` steps.
     """
     target, weight = np.asarray(length, float), np.ones(len(length))
     if tension is not None:
@@ -65,7 +76,7 @@ def theta_from_lengths(
     if theta0 is not None:
         theta = np.atleast_2d(np.asarray(theta0, float)).copy()
     else:
-        theta = np.deg2rad(np.array(_COLD_STARTS_DEG, float))
+        theta = cold_starts(geo.design)
         if extra_starts is not None:
             theta = np.vstack([theta, np.atleast_2d(np.asarray(extra_starts, float))])
     lo, hi = limits[:, 0], limits[:, 1]
@@ -73,8 +84,8 @@ def theta_from_lengths(
     damping = 1e-6 * np.eye(theta.shape[1])
     for _ in range(iterations):
         lengths, jac = geo.motor_lengths_and_jacobian(theta[active])
-        r = weight * (lengths - target)  # (n, 10)
-        J = weight[:, None] * jac  # (n, 10, 5)
+        r = weight * (lengths - target)  # (n, M)
+        J = weight[:, None] * jac  # (n, M, J)
         Jt = J.transpose(0, 2, 1)
         step = np.linalg.solve(Jt @ J + damping, (Jt @ r[..., None]))[..., 0]
         moved = np.clip(theta[active] - step, lo, hi)
@@ -139,7 +150,7 @@ class JointEstimator:
     def estimate(self, image: np.ndarray, state: BodyState, theta_prior: np.ndarray | None = None) -> JointEstimate:
         """Estimate θ from `image` (RGB, the whole frame) and `state.length`.
 
-        `theta_prior` [rad] (5,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
+        `theta_prior` [rad] (J,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
         for flip rejection, the board's search region and the IK start (warm start); it is also one more start of
         the muscle-length fit (which keeps the best fit, so the guess equals the cold one unless the prior fits
         the lengths better). The guess is still computed and checked against.

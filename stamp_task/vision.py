@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from calibration.files import Calibration, HandBoardSpec
-from calibration.transforms import invert
+from calibration.transforms import invert, rvec_tvec
 from stamp_task.board_region import PixelRegion, RegionConfig, project_points
 from stamp_task.planar_pose import FlipPolicy, select_planar_solution, solve_planar_pose
 from stamp_task.scene_camera import SceneCamera, VisionError
@@ -284,8 +284,8 @@ class MarkerTracker:
         if frame.board.observed:
             poses.append((frame.board.T_camera_board, self.board.marker_size * 1.5))
         for T, length in poses:
-            rvec, _ = cv2.Rodrigues(np.ascontiguousarray(T[:3, :3]))
-            cv2.drawFrameAxes(out, K, dist, rvec, T[:3, 3].reshape(3, 1), length, 2)
+            rvec, tvec = rvec_tvec(T)
+            cv2.drawFrameAxes(out, K, dist, rvec, tvec, length, 2)
         text = "board: " + (
             f"{len(frame.board.marker_ids)} markers, {frame.board.reprojection_error:.2f} px"
             if frame.board.observed

@@ -1,15 +1,14 @@
 """Rendered scene (640x480): the hand board is seen at a working posture, and hidden → "not observed"."""
 
-import cv2
 import numpy as np
 import pytest
 
 from calibration.files import Calibration, HandBoardSpec, MarkerSpec
-from calibration.transforms import invert, transform_errors
+from calibration.transforms import invert, rotation_about, rotation_angle, transform_errors
 from olfc.geometric import GeometricModel
 from olfc.protocol import command_posture
 from olfc.sim import SimArmConfig, SimulatedArm
-from stamp_task.estimation import JointEstimator, theta_from_lengths
+from stamp_task.estimation import JointEstimator, cold_starts, theta_from_lengths
 from stamp_task.routine import WAYPOINTS_DEG
 from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
 from stamp_task.truth import true_intrinsics, true_site_pose, true_T_body_camera, true_T_world_camera
@@ -53,7 +52,7 @@ def test_board_observed_and_pose_close_to_truth(visible):
     arm, _, cal, _, image = visible
     T_true = invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data)
     T_prior = T_true.copy()
-    T_prior[:3, :3] = T_true[:3, :3] @ cv2.Rodrigues(np.array([0.0, np.deg2rad(10.0), 0.0]))[0]
+    T_prior[:3, :3] = T_true[:3, :3] @ rotation_about("y", np.deg2rad(10.0))
     frame = MarkerTracker(cal).observe(image, T_prior)
     assert frame.board.observed, frame.board.reason
     dp, dr = transform_errors(frame.board.T_camera_board, T_true)
@@ -104,13 +103,27 @@ def test_warm_start_equals_cold_start(visible):
 
 
 def test_batched_guess_is_the_best_of_the_single_starts(visible):
-    """The cold guess (three starts solved in one batch) equals one of the three starts run alone."""
+    """The cold guess (three starts solved in one batch) equals one of the three starts run alone; the default
+    design's starts are rest, the reference posture and deep elbow flexion."""
     arm, geo, _, state, _ = visible
     limits = arm.joint_limits
-    starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
+    starts = cold_starts(geo.design)
+    np.testing.assert_allclose(np.rad2deg(starts), [[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
     singles = [theta_from_lengths(geo, state.length, limits, s, tension=state.tension) for s in starts]
     batched = theta_from_lengths(geo, state.length, limits, tension=state.tension)
     assert min(np.abs(batched - s).max() for s in singles) < 1e-9
+
+
+def test_batched_guess_on_another_design():
+    """On the two-joint planar_arm the cold starts have its size (deep flexion bends its elbow to -100°) and the
+    guess recovers postures from their design muscle lengths within 1e-3°."""
+    geo = GeometricModel("planar_arm")
+    starts = cold_starts(geo.design)
+    np.testing.assert_allclose(np.rad2deg(starts), [[0, 0], [-30, -60], [-30, -100]])
+    for deg in ([-30.0, -60.0], [-50.0, -90.0], [-10.0, -35.0]):
+        theta = np.deg2rad(deg)
+        guess = theta_from_lengths(geo, geo.motor_lengths(theta), geo.design.joint_limits)
+        assert np.rad2deg(np.abs(guess - theta)).max() < 1e-3, (deg, np.rad2deg(guess))
 
 
 def test_estimate_close_to_truth():
@@ -176,7 +189,7 @@ def test_gimbal_mount_puts_the_face_on_two_spring_hinges():
         command_posture(arm, geo, np.deg2rad(deg))
     assert arm.data.ncon == 0
     R = arm.data.xmat[hand].reshape(3, 3).T @ arm.data.xmat[plate].reshape(3, 3)
-    assert np.rad2deg(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 0.5
+    assert np.rad2deg(rotation_angle(R)) < 0.5
     rigid = SimulatedArm(SimArmConfig(), seed=0, extend=StampScene(SceneConfig(width=64, height=48)).extend)
     with pytest.raises(KeyError):
         rigid.model.body("stamp_face_plate")
