@@ -178,7 +178,8 @@ class MusculoskeletalArmEnv(gym.Env):
             self.theta_ref = self._target_rad(options["target_deg"], "target_deg")
         self._guard = SafetyGuard(self.protocol.c_length_m, self.protocol.soft_tension_N)
         h = self.protocol.health
-        self._health = None if h is None else BodyHealthMonitor(h, self.body.length_range)
+        names = tuple(self.body.joint_names), tuple(self.body.muscle_names)
+        self._health = None if h is None else BodyHealthMonitor(h, self.body.length_range, *names)
         self._trial, self._stop = 0, None
         self._episode_trials = _count("n_trial", options["n_trial"], 1) if "n_trial" in options else self.n_trial
         self._state = self._start_episode(options)

@@ -51,6 +51,8 @@ def test_check_env_passes_for_the_second_design():
     assert env.action_space.shape == (design.n_muscles,) and obs["theta"].shape == (design.n_joints,)
     assert np.allclose(np.rad2deg(obs["theta_ref"]), design.reference_posture_deg)
     assert np.allclose(env.unwrapped.protocol.start_range_deg, design.start_range_deg)
+    for sign in (1.0, -1.0, 1.0):  # large commands: the body-health check compares the design's joints
+        env.step(sign * env.action_space.high)
     env.close()
 
 
