@@ -71,6 +71,10 @@ def _load_or_calibrate(config, out_dir: Path, calibration_file: Path | None, pro
     return cal, calibration_file
 
 
+#: Stages of one `stamp-estimate` frame in the printed split (frame = render + detect + estimate).
+_FRAME_STAGES = ("frame", "render", "detect", "estimate")
+
+
 @dataclass(frozen=True)
 class EstimateConfig:
     """Options of `stamp-estimate`: seeds, number of random postures, render size [px], frames to save."""
@@ -105,7 +109,7 @@ def run_estimation(
     from olfc.geometric import GeometricModel
     from olfc.sim import SimArmConfig, SimulatedArm
     from stamp_task.estimation import JointEstimator
-    from stamp_task.estimation_report import frame_row, plot_joint_errors, summarize
+    from stamp_task.estimation_report import TIMING_KEYS, frame_row, frame_timings_ms, plot_joint_errors, summarize
     from stamp_task.recorder import Recorder
     from stamp_task.scene import CAMERA_NAME, SceneConfig, StampScene
     from stamp_task.truth import true_intrinsics, true_T_body_camera
@@ -125,7 +129,7 @@ def run_estimation(
     recorder = None if record_dir is None else Recorder(record_dir)
     rng = np.random.default_rng(config.seed)
     rows, saved = [], 0
-    timings: dict[str, list[float]] = {"frame": [], "render": [], "detect": [], "ik": []}
+    timings: dict[str, list[float]] = {key: [] for key in TIMING_KEYS}
     for k in tqdm(range(config.postures), desc="postures", leave=False, disable=not progress):
         theta_cmd = np.deg2rad(rng.uniform(POSTURE_BOX_DEG[:, 0], POSTURE_BOX_DEG[:, 1]))
         try:
@@ -135,17 +139,23 @@ def run_estimation(
             continue
         estimator.tracker.T_camera_board_prev = None  # postures are unrelated: no temporal prior
         t0 = time.perf_counter()
-        image = camera.render(arm.data)
+        if recorder is None:  # the camera renders the board's search region only while that holds the board
+            image, render_s = None, None
+            est = estimator.estimate_from(lambda region: camera.render(arm.data, region), state)
+        else:  # recorded: the whole frame, estimated as `stamp-estimate --images` estimates it
+            image = camera.render(arm.data)
+            render_s = time.perf_counter() - t0
+            est = estimator.estimate(image, state)
         t1 = time.perf_counter()
-        est = estimator.estimate(image, state)
-        t2 = time.perf_counter()
-        for name, value in zip(timings, ((t2 - t0), (t1 - t0), est.detect_s, est.ik_s), strict=True):
-            timings[name].append(value * 1e3)
-        rows.append(frame_row(k, est, arm.true_theta()))
+        truth = arm.true_theta()
+        ms = frame_timings_ms(est, t1 - t0, render_s)
+        for key, value in ms.items():
+            timings[key].append(value)
+        rows.append(frame_row(k, est, truth, timings_ms=ms, board_region=estimator.tracker.last_region is not None))
         if recorder is not None:
-            recorder.add_pose(image, state, arm.true_theta())
+            recorder.add_pose(image, state, truth)
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
-            img = estimator.tracker.draw(image, est.frame)
+            img = estimator.tracker.draw(camera.render(arm.data) if image is None else image, est.frame)  # untimed
             cv2.imwrite(str(out_dir / f"frame_{k:03d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
             saved += 1
     if recorder is not None:
@@ -242,6 +252,14 @@ def estimate_main(argv: list[str] | None = None) -> int:
         f"joint error median {fmt(m['joint_error_deg_median'])} deg, p95 {fmt(m['joint_error_deg_p95'])} deg, "
         f"max valid {fmt(m['max_valid_error_deg'])} deg; frame {fmt(m['frame_ms_median'])} ms "
         f"-> {args.out / 'metrics.json'}"
+    )
+    print(
+        "frame ms median / p95: "
+        + ", ".join(
+            f"{key} {fmt(m[f'{key}_ms_median'])} / {fmt(m[f'{key}_ms_p95'])}"
+            for key in _FRAME_STAGES
+            if f"{key}_ms_median" in m
+        )
     )
     return 0
 

@@ -9,21 +9,37 @@ residual, the posture is well conditioned and θ_est agrees with the muscle-leng
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from olfc.body import BodyState
+from olfc.design import Design
 from olfc.geometric import GeometricModel
 from olfc.sim.muscle import WireLaw
+from stamp_task.board_region import PixelRegion
 from stamp_task.kinematics import ArmKinematics, IKConfig, IKResult
 from stamp_task.vision import FrameObservation, MarkerTracker
 
-__all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "theta_from_lengths"]
+__all__ = ["EstimatorConfig", "JointEstimate", "JointEstimator", "cold_starts", "theta_from_lengths"]
 
 
 #: Weight of a slack muscle's length in the muscle-length fit (its motor length only bounds its path).
 _SLACK_WEIGHT = 0.3
+
+
+def cold_starts(design: Design) -> np.ndarray:
+    """Starts (3, n_joints) [rad] of the cold muscle-length fit: rest (θ = 0 within the joint limits), the design's
+    reference posture θ_0, and deep flexion (θ_0 with its widest-ranging joint at the end of the start box farther
+    from rest; on the default arm the elbow at -100°)."""
+    rest = np.clip(np.zeros(design.n_joints), design.joint_limits[:, 0], design.joint_limits[:, 1])
+    reference = np.deg2rad(np.asarray(design.reference_posture_deg, float))
+    box = np.deg2rad(np.asarray(design.start_range_deg, float))
+    j = int(np.argmax(box[:, 1] - box[:, 0]))
+    flexed = reference.copy()
+    flexed[j] = box[j, int(np.argmax(np.abs(box[j])))]
+    return np.vstack([rest, reference, flexed])
 
 
 def theta_from_lengths(
@@ -35,13 +51,21 @@ def theta_from_lengths(
     tension: np.ndarray | None = None,
     wire: WireLaw | None = None,
     zero_tension_N: float = 20.0,
+    extra_starts: np.ndarray | None = None,
+    step_tol: float = 1e-6,
 ) -> np.ndarray:
-    """θ [rad] (5,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits.
+    """θ [rad] (J,) whose design muscle lengths best match the measured ones: damped Gauss-Newton, clipped to limits
+    (J joints, M muscles of `geo.design`).
 
-    Without `tension` the motor lengths `length` [m] (10,) are matched to `geo.motor_lengths(θ)`. With the measured
-    tensions [N] (10,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
+    Without `tension` the motor lengths `length` [m] (M,) are matched to `geo.motor_lengths(θ)`. With the measured
+    tensions [N] (M,), the path length of a taut muscle is estimated as motor length + nominal wire elongation x(f)
     (relative to the x(f_zero) of the zero-posture calibration), and slack muscles (< 1 N), whose motor length only
     bounds their path, are down-weighted: slack and co-contraction then no longer bias the guess.
+
+    Starts: `theta0` (J,) alone if given, else the design's three `cold_starts` (rest, reference posture, deep
+    flexion) plus `extra_starts` (k, J) (e.g. the previous frame's estimate: a warm start); all starts are solved
+    together in one batch and the best fit is kept. A start stops when its step (after clipping to the limits) is
+    below `step_tol` [rad], or after `iterations` steps.
     """
     target, weight = np.asarray(length, float), np.ones(len(length))
     if tension is not None:
@@ -49,19 +73,31 @@ def theta_from_lengths(
         f = np.asarray(tension, float)
         target = target + wire.elongation(f) - wire.elongation(zero_tension_N)
         weight = np.where(f < 1.0, _SLACK_WEIGHT, 1.0)
-    if theta0 is None:  # several starts (rest, working posture, deep flexion): keep the best fit
-        starts = np.deg2rad([[0, 0, 0, 0, 0], [30, -30, 30, -60, 30], [30, -30, 30, -100, 30]])
-        fits = [theta_from_lengths(geo, length, limits, s, iterations, tension, wire, zero_tension_N) for s in starts]
-        return min(fits, key=lambda t: float(np.linalg.norm(weight * (geo.motor_lengths(t) - target))))
-    theta = np.asarray(theta0, float).copy()
+    if theta0 is not None:
+        theta = np.atleast_2d(np.asarray(theta0, float)).copy()
+    else:
+        theta = cold_starts(geo.design)
+        if extra_starts is not None:
+            theta = np.vstack([theta, np.atleast_2d(np.asarray(extra_starts, float))])
+    lo, hi = limits[:, 0], limits[:, 1]
+    active = np.ones(len(theta), bool)
+    damping = 1e-6 * np.eye(theta.shape[1])
     for _ in range(iterations):
-        r = weight * (geo.motor_lengths(theta) - target)
-        J = weight[:, None] * geo.jacobian(theta)
-        step = np.linalg.solve(J.T @ J + 1e-6 * np.eye(J.shape[1]), J.T @ r)
-        theta = np.clip(theta - step, limits[:, 0], limits[:, 1])
-        if np.linalg.norm(step) < 1e-7:
+        lengths, jac = geo.motor_lengths_and_jacobian(theta[active])
+        r = weight * (lengths - target)  # (n, M)
+        J = weight[:, None] * jac  # (n, M, J)
+        Jt = J.transpose(0, 2, 1)
+        step = np.linalg.solve(Jt @ J + damping, (Jt @ r[..., None]))[..., 0]
+        moved = np.clip(theta[active] - step, lo, hi)
+        change = np.linalg.norm(moved - theta[active], axis=1)  # after clipping: a start held at a limit stops
+        theta[active] = moved
+        active[np.flatnonzero(active)[change < step_tol]] = False
+        if not active.any():
             break
-    return theta
+    if len(theta) == 1:
+        return theta[0]
+    fit = np.linalg.norm(weight * (geo.motor_lengths_and_jacobian(theta)[0] - target), axis=1)
+    return theta[int(np.argmin(fit))]
 
 
 @dataclass(frozen=True)
@@ -80,7 +116,10 @@ class EstimatorConfig:
 
 @dataclass(frozen=True)
 class JointEstimate:
-    """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]."""
+    """θ_est [rad] (None if not observed), validity and reason, the muscle-length guess, IK result, timings [s]:
+    marker detection and board pose (`detect_s`), IK (`ik_s`), the muscle-length guess (`guess_s`), everything
+    but detection and capture (`estimate_s`: guess, prior pose, IK, checks), and the capture (`render_s`, only
+    `JointEstimator.estimate_from` captures)."""
 
     theta: np.ndarray | None
     valid: bool
@@ -90,6 +129,9 @@ class JointEstimate:
     frame: FrameObservation
     detect_s: float
     ik_s: float
+    guess_s: float = 0.0
+    estimate_s: float = 0.0
+    render_s: float = 0.0
 
 
 class JointEstimator:
@@ -106,22 +148,67 @@ class JointEstimator:
         return f"JointEstimator({self.tracker!r})"
 
     def estimate(self, image: np.ndarray, state: BodyState, theta_prior: np.ndarray | None = None) -> JointEstimate:
-        """Estimate θ from `image` (RGB) and `state.length`.
+        """Estimate θ from `image` (RGB, the whole frame) and `state.length`.
 
-        `theta_prior` [rad] (5,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
-        for flip rejection and as the IK start (the guess is still computed and checked against).
+        `theta_prior` [rad] (J,), e.g. the last valid estimate, replaces the muscle-length guess as the prior
+        for flip rejection, the board's search region and the IK start (warm start); it is also one more start of
+        the muscle-length fit (which keeps the best fit, so the guess equals the cold one unless the prior fits
+        the lengths better). The guess is still computed and checked against.
         """
+        return self._estimate(lambda T_prior: (self.tracker.observe(image, T_prior), 0.0), state, theta_prior)
+
+    def estimate_from(
+        self,
+        capture: Callable[[PixelRegion | None], np.ndarray],
+        state: BodyState,
+        theta_prior: np.ndarray | None = None,
+    ) -> JointEstimate:
+        """Like `estimate`, but the image is asked for: `capture(region)` returns the image of that region of the
+        frame, `capture(None)` the whole frame (e.g. `SceneCamera.render(data, region)`). Only the board's search
+        region is captured while it holds the board; otherwise the whole frame. `render_s` is the capture time."""
+
+        def observe(T_prior: np.ndarray) -> tuple[FrameObservation, float]:
+            region = self.tracker.board_region(T_prior)
+            render_s = 0.0
+            if region is not None and not region.is_full_frame:
+                t0 = time.perf_counter()
+                crop = capture(region)
+                render_s = time.perf_counter() - t0
+                frame = self.tracker.observe_region(crop, region, T_prior)
+                if frame is not None:
+                    return frame, render_s
+            t0 = time.perf_counter()
+            image = capture(None)
+            render_s += time.perf_counter() - t0
+            return self.tracker.observe(image, T_prior, search_region=False), render_s
+
+        return self._estimate(observe, state, theta_prior)
+
+    def _estimate(
+        self,
+        observe: Callable[[np.ndarray], tuple[FrameObservation, float]],
+        state: BodyState,
+        theta_prior: np.ndarray | None,
+    ) -> JointEstimate:
+        """θ_est with `observe(T_camera_board_prior)` → (frame observation, seconds of it spent capturing)."""
         cfg, cal = self.config, self.tracker.calibration
-        theta_init = theta_from_lengths(self.geo, state.length, self.limits, tension=state.tension)
-        theta_start = theta_init if theta_prior is None else np.asarray(theta_prior, float)
-        # Prior board pose for flip rejection: predicted from the prior posture.
+        tg = time.perf_counter()
+        prior = None if theta_prior is None else np.asarray(theta_prior, float)
+        theta_init = theta_from_lengths(self.geo, state.length, self.limits, tension=state.tension, extra_starts=prior)
+        guess_s = time.perf_counter() - tg
+        theta_start = theta_init if prior is None else prior
+        # Prior board pose for flip rejection and the search region: predicted from the prior posture.
         T_camera_board_prior = np.linalg.inv(cal.T_body_camera) @ self.kin.fk(theta_start) @ cal.T_hand_board
         t0 = time.perf_counter()
-        frame = self.tracker.observe(image, T_camera_board_prior)
+        frame, render_s = observe(T_camera_board_prior)
         t1 = time.perf_counter()
+        detect_s = t1 - t0 - render_s
         board = frame.board
         if not board.observed:
-            return JointEstimate(None, False, f"not observed: {board.reason}", theta_init, None, frame, t1 - t0, 0.0)
+            reason = f"not observed: {board.reason}"
+            return JointEstimate(
+                None, False, reason, theta_init, None, frame, detect_s, 0.0, guess_s, t0 - tg, render_s
+            )
         ik = self.kin.ik(self.tracker.T_body_hand(board), theta_start, cfg.ik)
         t2 = time.perf_counter()
         reasons = []
@@ -142,4 +229,17 @@ class JointEstimator:
         if gap > cfg.max_prior_disagreement:
             what = "the muscle-length guess" + (" and the prior" if theta_prior is not None else "")
             reasons.append(f"{np.rad2deg(gap):.0f} deg from {what}")
-        return JointEstimate(ik.q, not reasons, "; ".join(reasons), theta_init, ik, frame, t1 - t0, t2 - t1)
+        estimate_s = time.perf_counter() - tg - (t1 - t0)
+        return JointEstimate(
+            ik.q,
+            not reasons,
+            "; ".join(reasons),
+            theta_init,
+            ik,
+            frame,
+            detect_s,
+            t2 - t1,
+            guess_s,
+            estimate_s,
+            render_s,
+        )

@@ -12,11 +12,41 @@ import numpy as np
 from olfc.design import get_design
 from stamp_task.estimation import JointEstimate
 
-__all__ = ["frame_row", "plot_joint_errors", "summarize"]
+__all__ = ["TIMING_KEYS", "frame_row", "frame_timings_ms", "plot_joint_errors", "summarize"]
+
+#: Per-frame timings [ms]: the frame = render (capture) + detect (markers, board pose) + estimate (guess, prior
+#: pose, IK, checks); guess and ik are parts of estimate.
+TIMING_KEYS = ("frame", "render", "detect", "estimate", "guess", "ik")
 
 
-def frame_row(index: int, est: JointEstimate, theta_true: np.ndarray | None, image: str | None = None) -> dict:
-    """The metrics row of one estimated frame (angles in deg; errors only with `theta_true` [rad])."""
+def frame_timings_ms(
+    est: JointEstimate, frame_s: float, render_s: float | None = None, rendered: bool = True
+) -> dict[str, float]:
+    """Timings [ms] of one frame that took `frame_s` [s] in all (`TIMING_KEYS`): estimate is the frame's time
+    outside rendering and detection. `render_s` [s]: the capture time when the estimator was given the image
+    (`est.render_s` otherwise). `rendered=False` (recorded images, nothing rendered) leaves out render."""
+    render_s = est.render_s if render_s is None else render_s
+    ms = {
+        "frame": frame_s,
+        "render": render_s,
+        "detect": est.detect_s,
+        "estimate": frame_s - render_s - est.detect_s,
+        "guess": est.guess_s,
+        "ik": est.ik_s,
+    }
+    return {k: v * 1e3 for k, v in ms.items() if rendered or k != "render"}
+
+
+def frame_row(
+    index: int,
+    est: JointEstimate,
+    theta_true: np.ndarray | None,
+    image: str | None = None,
+    timings_ms: dict[str, float] | None = None,
+    board_region: bool | None = None,
+) -> dict:
+    """The metrics row of one estimated frame (angles in deg; errors only with `theta_true` [rad]); with them, the
+    frame's `timings_ms` (as `KEY_ms`) and `board_region`: whether the board was found in its search region."""
     err = None if est.theta is None or theta_true is None else np.rad2deg(np.abs(est.theta - theta_true))
     row = {"index": index} if image is None else {"index": index, "image": image}
     row.update(
@@ -32,6 +62,9 @@ def frame_row(index: int, est: JointEstimate, theta_true: np.ndarray | None, ima
             "init_error_deg": None if theta_true is None else np.rad2deg(np.abs(est.theta_init - theta_true)).tolist(),
         }
     )
+    if board_region is not None:
+        row["board_region"] = board_region
+    row.update({f"{key}_ms": value for key, value in (timings_ms or {}).items()})
     return row
 
 
@@ -41,7 +74,9 @@ def _stat(a: np.ndarray, f) -> float | None:
 
 def summarize(rows: list[dict], timings_ms: dict[str, list[float]]) -> dict:
     """Fractions observed / valid, error statistics [deg] over valid frames (overall and per joint), the
-    muscle-length guess's median error, median timings (`timings_ms`: name → per-frame values [ms]) and the rows."""
+    muscle-length guess's median error, median and p95 timings (`timings_ms`: name → per-frame values [ms]), the
+    fraction of frames whose board was found in its search region (`board_region_fraction`, when the rows say)
+    and the rows."""
     done = [r for r in rows if r.get("commanded")]
     valid = [r for r in done if r["valid"]]
     errs = np.array([r["error_deg"] for r in valid if r["error_deg"] is not None]).reshape(-1, get_design().n_joints)
@@ -74,6 +109,10 @@ def summarize(rows: list[dict], timings_ms: dict[str, list[float]]) -> dict:
     }
     for name, values in timings_ms.items():
         out[f"{name}_ms_median"] = _stat(np.array(values), np.median)
+        out[f"{name}_ms_p95"] = _stat(np.array(values), lambda a: np.percentile(a, 95))
+    in_region = [r["board_region"] for r in done if "board_region" in r]
+    if in_region:
+        out["board_region_fraction"] = sum(in_region) / len(in_region)
     out["frames"] = rows
     return out
 

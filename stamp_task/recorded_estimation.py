@@ -55,7 +55,7 @@ def run_recorded_estimation(config: RecordedEstimateConfig, out_dir: Path, progr
 
     from olfc.geometric import GeometricModel
     from stamp_task.estimation import JointEstimator
-    from stamp_task.estimation_report import frame_row, plot_joint_errors, summarize
+    from stamp_task.estimation_report import TIMING_KEYS, frame_row, frame_timings_ms, plot_joint_errors, summarize
     from stamp_task.vision import MarkerTracker
 
     record = Run("stamp-estimate", config, out_dir)
@@ -69,7 +69,8 @@ def run_recorded_estimation(config: RecordedEstimateConfig, out_dir: Path, progr
     geo = GeometricModel().with_zero_offset(rec.zero_posture_lengths)
     estimator = JointEstimator(MarkerTracker(cal), geo, geo.design.joint_limits)
     size = (cal.camera.height, cal.camera.width)
-    estimates, timings, saved = [], {"frame": [], "detect": [], "ik": []}, 0
+    estimates, saved = [], 0
+    timings: dict[str, list[float]] = {key: [] for key in TIMING_KEYS if key != "render"}  # images are read
     for k, f in enumerate(tqdm(rec.frames, desc="images", leave=False, disable=not progress)):
         image = read_image(rec.image_path(f))
         if image.shape[:2] != size:
@@ -82,10 +83,10 @@ def run_recorded_estimation(config: RecordedEstimateConfig, out_dir: Path, progr
         estimator.tracker.T_camera_board_prev = None  # images are unrelated: no temporal prior
         t0 = time.perf_counter()
         est = estimator.estimate(image, state)
-        timings["frame"].append((time.perf_counter() - t0) * 1e3)
-        timings["detect"].append(est.detect_s * 1e3)
-        timings["ik"].append(est.ik_s * 1e3)
-        estimates.append((k, f.image, est))
+        ms = frame_timings_ms(est, time.perf_counter() - t0, rendered=False)
+        for key, value in ms.items():
+            timings[key].append(value)
+        estimates.append((k, f.image, est, ms, estimator.tracker.last_region is not None))
         if saved < config.saved_frames and (est.valid or saved == config.saved_frames - 1):
             img = estimator.tracker.draw(image, est.frame)
             cv2.imwrite(str(out_dir / f"frame_{k:03d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
@@ -93,7 +94,10 @@ def run_recorded_estimation(config: RecordedEstimateConfig, out_dir: Path, progr
     truth = _truth_thetas(config.images)  # read only now: the estimates above never see it
     if truth is not None and set(truth) != {f.image for f in rec.frames}:
         raise RecordingError(f"truth file in {str(config.images)!r} names other images than the poses file")
-    rows = [frame_row(k, est, None if truth is None else truth[name], name) for k, name, est in estimates]
+    rows = [
+        frame_row(k, est, None if truth is None else truth[name], name, ms, in_region)
+        for k, name, est, ms, in_region in estimates
+    ]
     metrics = {
         "mode": "recorded",
         "calibration_file": str(config.calibration),

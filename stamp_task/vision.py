@@ -2,26 +2,23 @@
 
 The camera model comes from the calibration file (`calibration.files.Calibration`), never from the
 simulator. Poses are OpenCV camera frame (x right, y down, z forward) in m. Planar targets have two
-pose solutions (IPPE); the wrong one ("flip") is rejected by the reprojection-error ratio and, when
-that is ambiguous, by consistency with a prior pose (the previous frame or a model prediction).
+pose solutions; the wrong one ("flip") is rejected as `stamp_task.planar_pose` describes. The hand
+board is searched in a region around its expected position first (`stamp_task.board_region`).
 A frame without a usable marker gives `observed=False` and a reason, never an OpenCV exception.
 """
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from dataclasses import dataclass, field
 
 import cv2
-import mujoco
 import numpy as np
 
-from calibration.files import Calibration, CameraIntrinsics, HandBoardSpec
-from calibration.transforms import invert, rotation_angle, rvec_tvec, transform_from_rvec
-from olfc.errors import OlfcError
+from calibration.files import Calibration, HandBoardSpec
+from calibration.transforms import invert, rvec_tvec
+from stamp_task.board_region import PixelRegion, RegionConfig, project_points
+from stamp_task.planar_pose import FlipPolicy, select_planar_solution, solve_planar_pose
+from stamp_task.scene_camera import SceneCamera, VisionError
 
 __all__ = [
     "BoardObservation",
@@ -34,54 +31,6 @@ __all__ = [
     "select_planar_solution",
     "solve_planar_pose",
 ]
-
-
-class VisionError(OlfcError):
-    """Rendering or vision set-up failed (bad image, bad camera, bad calibration for this camera)."""
-
-
-def _ensure_egl_renderer() -> None:
-    """Use EGL for MuJoCo's Renderer even if `mujoco` was imported before MUJOCO_GL was set.
-
-    MuJoCo picks its GL backend once, at import. When another module imported it first without
-    MUJOCO_GL (glfw, which fails headless), switch the classic renderer to the EGL context.
-    """
-    from mujoco.rendering.classic import renderer as classic
-
-    if os.environ.get("MUJOCO_GL", "egl").lower() != "egl":
-        return
-    from mujoco.egl import GLContext
-
-    if classic.gl_context.GLContext is not GLContext:
-        classic.gl_context.GLContext = GLContext
-
-
-class SceneCamera:
-    """One off-screen renderer of a named MuJoCo camera, created once and reused (RGB uint8 images)."""
-
-    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int) -> None:
-        if model.vis.global_.offwidth < width or model.vis.global_.offheight < height:
-            raise VisionError(
-                f"render {width}x{height} px exceeds the model's offscreen framebuffer "
-                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight} px"
-            )
-        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
-            raise VisionError(f"the model has no camera named {camera!r}")
-        _ensure_egl_renderer()
-        self.camera, self.width, self.height = camera, width, height
-        self._renderer = mujoco.Renderer(model, height, width)
-
-    def __repr__(self) -> str:
-        return f"SceneCamera({self.camera!r}, {self.width}x{self.height})"
-
-    def render(self, data: mujoco.MjData) -> np.ndarray:
-        """RGB image (H, W, 3) uint8 of the current state of `data` (kinematics must be up to date)."""
-        self._renderer.update_scene(data, self.camera)
-        return self._renderer.render()
-
-    def close(self) -> None:
-        """Free the GL context."""
-        self._renderer.close()
 
 
 @dataclass(frozen=True)
@@ -120,86 +69,6 @@ class FrameObservation:
     rejected_markers: dict[int, str] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class FlipPolicy:
-    """Planar-pose disambiguation: accept the best solution if the other's reprojection error is at least
-    `min_error_ratio` times larger (unless it contradicts the prior by more than `veto_prior_deg` [deg] while
-    the other solution fits it); otherwise pick the one within `max_prior_deg` [deg] of the prior pose."""
-
-    min_error_ratio: float = 2.0
-    max_prior_deg: float = 20.0
-    veto_prior_deg: float = 45.0
-    error_floor_px: float = 0.05
-
-
-def select_planar_solution(
-    poses: list[np.ndarray], errors: list[float], T_prior: np.ndarray | None, policy: FlipPolicy
-) -> tuple[int | None, float, str]:
-    """Choose among the (up to two) planar pose solutions; returns (index or None, error ratio, reason).
-
-    Unambiguous when the other solution reprojects `policy.min_error_ratio` times worse; when ambiguous,
-    the solution whose rotation is within `policy.max_prior_deg` of `T_prior` wins; with no prior it is rejected.
-    """
-    order = np.argsort(errors)
-    best = int(order[0])
-    if len(poses) < 2:
-        return best, float("inf"), ""
-    other = int(order[1])
-    ratio = max(errors[other], policy.error_floor_px) / max(errors[best], policy.error_floor_px)
-    if T_prior is not None:
-        angles = [np.rad2deg(rotation_angle(T_prior[:3, :3].T @ P[:3, :3])) for P in poses]
-    if ratio >= policy.min_error_ratio:
-        if T_prior is not None and angles[best] > policy.veto_prior_deg and angles[other] <= policy.max_prior_deg:
-            return None, ratio, f"best planar solution is {angles[best]:.0f} deg from the prior, the other fits it"
-        return best, ratio, ""
-    if T_prior is None:
-        return None, ratio, f"ambiguous planar pose (error ratio {ratio:.2f} < {policy.min_error_ratio}) and no prior"
-    close = [i for i in order if angles[i] <= policy.max_prior_deg]
-    if not close:
-        return None, ratio, f"ambiguous planar pose, neither solution within {policy.max_prior_deg} deg of the prior"
-    return int(close[0]), ratio, ""
-
-
-def solve_planar_pose(
-    object_points: np.ndarray,
-    image_points: np.ndarray,
-    camera: CameraIntrinsics,
-    square: bool = False,
-    T_prior: np.ndarray | None = None,
-    policy: FlipPolicy | None = None,
-) -> tuple[np.ndarray | None, float, float, str]:
-    """Pose of a planar target (object z = 0) from >= 4 points: (T_camera_object | None, RMS px, ratio, reason).
-
-    `square=True` uses IPPE_SQUARE (one marker, OpenCV corner order); otherwise IPPE, then LM refinement.
-    """
-    policy = policy or FlipPolicy()
-    obj = np.ascontiguousarray(object_points, dtype=np.float64).reshape(-1, 3)
-    img = np.ascontiguousarray(image_points, dtype=np.float64).reshape(-1, 2)
-    if len(obj) < 4 or len(obj) != len(img):
-        return None, float("nan"), float("nan"), f"need >= 4 matching points, got {len(obj)} / {len(img)}"
-    K, dist = camera.matrix, camera.dist
-    flag = cv2.SOLVEPNP_IPPE_SQUARE if square else cv2.SOLVEPNP_IPPE
-    try:
-        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, dist, flags=flag)
-    except cv2.error as exc:
-        return None, float("nan"), float("nan"), f"solvePnP failed: {str(exc).strip().splitlines()[-1]}"
-    if n == 0:
-        return None, float("nan"), float("nan"), "solvePnP found no solution"
-    poses, errors = [], []
-    for rvec, tvec in zip(rvecs, tvecs, strict=True):
-        if not square:
-            rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, dist, rvec.copy(), tvec.copy())
-        proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
-        errors.append(float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1)))))
-        poses.append(transform_from_rvec(rvec, tvec))
-    idx, ratio, reason = select_planar_solution(poses, errors, T_prior, policy)
-    if idx is None:
-        return None, float(min(errors)), ratio, reason
-    if poses[idx][2, 3] <= 0:
-        return None, errors[idx], ratio, "pose behind the camera"
-    return poses[idx], errors[idx], ratio, ""
-
-
 class MarkerTracker:
     """Detects the calibration's markers in images and solves their poses with the calibrated camera.
 
@@ -208,6 +77,7 @@ class MarkerTracker:
         policy: flip rejection thresholds.
         max_reprojection_px: a pose reprojecting worse than this [px] is rejected.
         min_board_markers: fewest hand-board markers for a board pose.
+        region: board search region (`stamp_task.board_region`); None always searches the full frame.
     """
 
     def __init__(
@@ -216,11 +86,13 @@ class MarkerTracker:
         policy: FlipPolicy | None = None,
         max_reprojection_px: float = 1.5,
         min_board_markers: int = 1,
+        region: RegionConfig | None = RegionConfig(),
     ) -> None:
         self.calibration = calibration
         self.policy = policy or FlipPolicy()
         self.max_reprojection_px = max_reprojection_px
         self.min_board_markers = min_board_markers
+        self.region = region
         code = getattr(cv2.aruco, calibration.markers.dictionary, None)
         if not isinstance(code, int):
             raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
@@ -233,7 +105,20 @@ class MarkerTracker:
             params.cornerRefinementMethod = method
             self._detectors.append(cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params))
         self._expected_ids = {calibration.markers.desk_marker_id, *calibration.markers.hand_board.ids}
-        self.T_camera_board_prev: np.ndarray | None = None
+        self._board_corners = np.vstack([self.board.object_corners(i) for i in self.board.ids])  # (4n, 3) [m]
+        self.T_camera_board_prev = None
+        self.last_region: PixelRegion | None = None  # the crop the last `observe` used (None: the full frame)
+
+    @property
+    def T_camera_board_prev(self) -> np.ndarray | None:
+        """The last observed board pose (4, 4) [m] (flip prior, search region). Setting it forgets the last detected
+        board corners (`observe` records them with the pose)."""
+        return self._T_camera_board_prev
+
+    @T_camera_board_prev.setter
+    def T_camera_board_prev(self, T: np.ndarray | None) -> None:
+        self._T_camera_board_prev = T
+        self._board_pixels_prev: np.ndarray | None = None
 
     def __repr__(self) -> str:
         c = self.calibration.camera
@@ -244,31 +129,69 @@ class MarkerTracker:
         """The hand board layout."""
         return self.calibration.markers.hand_board
 
-    def detect(self, image: np.ndarray) -> dict[int, np.ndarray]:
-        """Marker corners per id (4, 2) [px] in an RGB (H, W, 3) or gray (H, W) uint8 image."""
+    def detect(
+        self, image: np.ndarray, region: PixelRegion | None = None, cropped: bool = False
+    ) -> dict[int, np.ndarray]:
+        """Marker corners per id (4, 2) [px, full image] in an RGB (H, W, 3) or gray (H, W) uint8 image, searched in
+        `region` only if given (the second detector then runs only for missing hand-board markers). `cropped`: the
+        image is that region of the frame already (a region render), not the whole frame."""
         img = np.asarray(image)
         cam = self.calibration.camera
-        if img.ndim not in (2, 3) or img.shape[:2] != (cam.height, cam.width):
+        shape = (cam.height, cam.width)
+        if cropped and region is not None:
+            shape = (region.y1 - region.y0, region.x1 - region.x0)
+        if img.ndim not in (2, 3) or img.shape[:2] != shape:
             raise VisionError(
                 f"image of shape {img.shape} does not match the calibrated {cam.width}x{cam.height} camera"
+                + ("" if shape == (cam.height, cam.width) else f" region {shape[1]}x{shape[0]}")
             )
+        if region is not None and not cropped:
+            img = region.crop(img)
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+        shift = np.zeros(2) if region is None else region.offset
+        expected = self._expected_ids if region is None else set(self.board.ids)
         out: dict[int, np.ndarray] = {}
         for detector in self._detectors:
             corners, ids, _ = detector.detectMarkers(gray)
             if ids is not None:
                 for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
-                    out.setdefault(int(i), np.asarray(c, float).reshape(4, 2))  # first detector / duplicate wins
-            if self._expected_ids <= out.keys():
+                    out.setdefault(int(i), np.asarray(c, float).reshape(4, 2) + shift)  # first detector wins
+            if expected <= out.keys():
                 break
         return out
 
-    def observe(self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None) -> FrameObservation:
+    def board_region(self, T_camera_board: np.ndarray | None) -> PixelRegion | None:
+        """Search region around the board corners projected with `T_camera_board` and the last detected ones; None
+        when the region search is off or there is neither."""
+        cam = self.calibration.camera
+        points = [] if self._board_pixels_prev is None else [self._board_pixels_prev]
+        if T_camera_board is not None:
+            points.append(project_points(T_camera_board, self._board_corners, cam))
+        if self.region is None or not points:
+            return None
+        return PixelRegion.around(np.vstack(points), cam.width, cam.height, self.region)
+
+    def observe(
+        self, image: np.ndarray, T_camera_board_prior: np.ndarray | None = None, search_region: bool = True
+    ) -> FrameObservation:
         """Detect markers and solve the desk-marker and hand-board poses in one image.
 
-        The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose.
+        The board prior (for flip rejection) is `T_camera_board_prior` or else the last observed board pose. With a
+        prior or a last detection (and `region` set), markers are searched in the board's region first; the full
+        frame is searched when the board is not observed there or its projected corners leave the region. The desk
+        marker is then reported only if it lies in the region (the full frame always reports it).
+        `search_region=False` searches the full frame only.
         """
-        corners = self.detect(image)
+        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
+        region, corners, board = self._observe_in_region(image, prior) if search_region else (None, {}, None)
+        if region is None:
+            corners = self.detect(image)
+            board = self.observe_board(corners, prior)
+        self.last_region = region
+        return self._frame(corners, board)
+
+    def _frame(self, corners: dict[int, np.ndarray], board: BoardObservation) -> FrameObservation:
+        """The frame's observation: the desk marker's pose if detected; remembers an observed board."""
         markers: dict[int, MarkerObservation] = {}
         rejected: dict[int, str] = {}
         desk = self.calibration.markers.desk_marker_id
@@ -280,11 +203,46 @@ class MarkerTracker:
                 markers[desk] = MarkerObservation(desk, T, err, corners[desk])
             else:
                 rejected[desk] = reason
-        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
-        board = self.observe_board(corners, prior)
         if board.observed:
             self.T_camera_board_prev = board.T_camera_board
+            self._board_pixels_prev = np.vstack([corners[i] for i in board.marker_ids])
         return FrameObservation(corners, markers, board, rejected)
+
+    def observe_region(
+        self, crop: np.ndarray, region: PixelRegion, T_camera_board_prior: np.ndarray | None = None
+    ) -> FrameObservation | None:
+        """Like `observe`, on `crop`, the image of `region` only (e.g. `SceneCamera.render(data, region)`); None when
+        the region does not hold the observed board: then observe the full frame."""
+        prior = T_camera_board_prior if T_camera_board_prior is not None else self.T_camera_board_prev
+        corners = self.detect(crop, region, cropped=True)
+        board = self.observe_board(corners, prior)
+        if not (board.observed and region.holds(self._board_pixels(board), (self.region or RegionConfig()).edge_px)):
+            return None
+        self.last_region = region
+        return self._frame(corners, board)
+
+    def _observe_in_region(
+        self, image: np.ndarray, prior: np.ndarray | None
+    ) -> tuple[PixelRegion | None, dict[int, np.ndarray], BoardObservation | None]:
+        """Board search in the expected region and, when the board seen there reaches beyond it, once more in the
+        region around that board; (None, {}, None) when neither crop holds the observed board (or no region)."""
+        region = self.board_region(prior)
+        for _ in range(2):
+            if region is None or region.is_full_frame:
+                return None, {}, None
+            corners = self.detect(image, region)
+            board = self.observe_board(corners, prior)
+            if not board.observed:
+                return None, {}, None
+            pixels = self._board_pixels(board)
+            if region.holds(pixels, self.region.edge_px):
+                return region, corners, board
+            region = PixelRegion.around(pixels, region.width, region.height, self.region)
+        return None, {}, None
+
+    def _board_pixels(self, board: BoardObservation) -> np.ndarray:
+        """All board marker corners (4n, 2) [px] projected with the observed board pose."""
+        return project_points(board.T_camera_board, self._board_corners, self.calibration.camera)
 
     def observe_board(self, corners: dict[int, np.ndarray], T_prior: np.ndarray | None = None) -> BoardObservation:
         """Hand-board pose from all detected board corners in one solvePnP."""

@@ -74,6 +74,12 @@ def test_recorded_estimation_matches_live(recorded, tmp_path):
         assert b[key] == a[key], key
     live_rows = [r for r in a["frames"] if r["commanded"]]
     assert [r["theta_est_deg"] for r in b["frames"]] == [r["theta_est_deg"] for r in live_rows]
+    assert b["board_region_fraction"] == a["board_region_fraction"]
+    assert "render_ms_median" in a and "render_ms_median" not in b  # recorded images are read, not rendered
+    for stage in ("frame", "detect", "estimate", "guess", "ik"):
+        assert b[f"{stage}_ms_p95"] >= b[f"{stage}_ms_median"] > 0, stage
+    for row in b["frames"]:
+        assert row["frame_ms"] == pytest.approx(row["detect_ms"] + row["estimate_ms"])
 
 
 # ------------------------------------------------------------------------------------------- bad folders
