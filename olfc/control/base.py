@@ -104,16 +104,18 @@ class FeedbackController(ABC):
     def reset(self) -> None:  # noqa: B027 - optional hook, most controllers are stateless
         """Called by the protocol at the start of every episode (stateful controllers clear memory)."""
 
-    @staticmethod
-    def current_theta(state: BodyState) -> np.ndarray:
-        """θ_cur [rad] of a state; a clear error for a body without joint sensors."""
+    def current_theta(self, state: BodyState) -> np.ndarray:
+        """θ_cur [rad] of a state, one angle per joint of the controller's design; a clear error for a body
+        without joint sensors or angles of another form."""
         if state.theta is None:
             raise OlfcError("this controller needs θ_cur: the body has no joint sensors and no θ_est was given")
         try:
             theta = np.asarray(state.theta, dtype=float)
         except (TypeError, ValueError):
             theta = np.full(1, np.nan)
-        if theta.ndim != 1 or theta.size == 0 or not np.all(np.isfinite(theta)):
+        design = getattr(self, "design", None)
+        n_joints = len(design.joint_names) if design is not None else theta.size
+        if theta.ndim != 1 or theta.size == 0 or theta.size != n_joints or not np.all(np.isfinite(theta)):
             raise InvalidInputError(
                 f"θ_cur (state.theta) must be finite angles [rad], one per joint, got {state.theta!r}"
             )
