@@ -262,3 +262,17 @@ def test_the_default_page_holds_a_generated_block_per_other_design(tmp_path):
     assert notes == [] and "Design `planar_arm`" in filled and "--design planar_arm" in filled
     assert "| **X** (default learned) | 1/2 | 2/2 |" in filled.split("## Other designs")[1]
     assert "## Other designs" not in render_page(other) and "--design planar_arm" in render_page(other)
+
+
+def test_the_runs_carry_the_design_in_their_config_and_hash():
+    """A pretraining or setup run made on another design builds that design's bodies: the design is in the
+    run's options (and so in its config hash), the target has that design's joint count."""
+    from olfc.experiments.benchmark import _specs
+
+    tiny = {"body_seeds": "0", "learn_episodes": 1, "moonshot_episodes": 1}
+    left, planar = (_specs(BenchmarkConfig(**tiny, design=d)) for d in ("left_arm", "planar_arm"))
+    for a, b in zip([*left[0], *left[1]], [*planar[0], *planar[1]], strict=True):
+        assert a.name == b.name and a.config_hash != b.config_hash
+        assert b.config.options["design"] == "planar_arm"
+    setup = planar[1][0].config
+    assert setup.config("cache").design == "planar_arm" and len(setup.target_rad) == 2
