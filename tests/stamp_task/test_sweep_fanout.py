@@ -13,6 +13,7 @@ from stamp_task import cli
 from stamp_task.sweep import sweep_main
 
 TINY = ["--body-seeds", "0", "--marker-offsets-mm", "-15,0", "--no-learning", "--width", "640", "--height", "480"]
+TINY += ["--routine.approach.max-steps=2", "--routine.descent.max-steps=2", "--routine.touchdown.final-steps=1"]
 RUNS = ("body0_offset-15mm", "body0_offset+0mm")
 #: Fields that say when, where and how fast a run ran, not what it computed.
 VOLATILE = {"runtime_s", "provenance", "wall_s", "calibration_file", "fanout"}
