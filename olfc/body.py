@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["BodyState", "MusculoskeletalBody"]
+__all__ = ["BodyState", "BodyWrapper", "MusculoskeletalBody"]
 
 
 @dataclass(frozen=True)
@@ -89,3 +89,46 @@ class MusculoskeletalBody(Protocol):
         small tension); the geometric model's offset comes from it.
         """
         ...
+
+
+class BodyWrapper:
+    """A `MusculoskeletalBody` around another body (`self.body`) that forwards the whole interface to it;
+    subclasses override what they change (typically `command`). Attributes the wrapper lacks are forwarded too
+    (e.g. a simulated arm's ground truth or `tick_observers`)."""
+
+    def __init__(self, body: MusculoskeletalBody) -> None:
+        self.body = body
+
+    def __getattr__(self, name: str):
+        if name == "body":  # not set yet (e.g. during unpickling): no forwarding loop
+            raise AttributeError(name)
+        return getattr(self.body, name)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.body.joint_names
+
+    @property
+    def muscle_names(self) -> tuple[str, ...]:
+        return self.body.muscle_names
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        return self.body.joint_limits
+
+    @property
+    def length_range(self) -> np.ndarray:
+        return self.body.length_range
+
+    @property
+    def tension_limit(self) -> np.ndarray:
+        return self.body.tension_limit
+
+    def state(self) -> BodyState:
+        return self.body.state()
+
+    def zero_posture_lengths(self) -> np.ndarray:
+        return self.body.zero_posture_lengths()
+
+    def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
+        return self.body.command(length_ref, duration, settle)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from olfc.body import BodyState, MusculoskeletalBody
+from olfc.body import BodyState, BodyWrapper, MusculoskeletalBody
 
 __all__ = ["BodyMark", "BodyUse", "MeteredBody"]
 
@@ -37,7 +37,7 @@ class BodyUse:
         return {"body_time_s": self.body_time_s, "commands": self.commands}
 
 
-class MeteredBody:
+class MeteredBody(BodyWrapper):
     """`body` with a command count (see the module doc)."""
 
     def __init__(self, body: MusculoskeletalBody) -> None:
@@ -47,36 +47,7 @@ class MeteredBody:
     def __repr__(self) -> str:
         return f"MeteredBody({self.body!r}, commands={self.commands})"
 
-    def __getattr__(self, name: str):
-        return getattr(self.body, name)
-
     # -------------------------------------------------------------------- body interface
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return self.body.joint_names
-
-    @property
-    def muscle_names(self) -> tuple[str, ...]:
-        return self.body.muscle_names
-
-    @property
-    def joint_limits(self) -> np.ndarray:
-        return self.body.joint_limits
-
-    @property
-    def length_range(self) -> np.ndarray:
-        return self.body.length_range
-
-    @property
-    def tension_limit(self) -> np.ndarray:
-        return self.body.tension_limit
-
-    def state(self) -> BodyState:
-        return self.body.state()
-
-    def zero_posture_lengths(self) -> np.ndarray:
-        return self.body.zero_posture_lengths()
-
     def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
         self.commands += 1
         return self.body.command(length_ref, duration, settle)

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from olfc.body import BodyState, MusculoskeletalBody
+from olfc.body import BodyState, BodyWrapper, MusculoskeletalBody
 from olfc.errors import ConfigError
 
 __all__ = ["NoisyCommandBody"]
 
 
-class NoisyCommandBody:
+class NoisyCommandBody(BodyWrapper):
     """`MusculoskeletalBody` whose commands land U[0, noise_m) per muscle longer than asked.
 
     Args:
@@ -32,19 +32,9 @@ class NoisyCommandBody:
             raise ConfigError(f"noise_m must be a finite length >= 0 [m], got {noise_m}")
         self.body, self.noise_m = body, float(noise_m)
         self.rng = np.random.default_rng(rng)
-        self.joint_names, self.muscle_names = body.joint_names, body.muscle_names
 
     def __repr__(self) -> str:
         return f"NoisyCommandBody({self.body!r}, noise_mm={self.noise_m * 1e3:.1f})"
-
-    def __getattr__(self, name: str):  # joint_limits, length_range, tension_limit, ground truth of a sim
-        return getattr(self.body, name)
-
-    def state(self) -> BodyState:
-        return self.body.state()
-
-    def zero_posture_lengths(self) -> np.ndarray:
-        return self.body.zero_posture_lengths()
 
     def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
         """Execute `length_ref` + U[0, noise_m) per muscle [m] (clipped to the motor travel)."""

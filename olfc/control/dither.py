@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from olfc.body import BodyState, MusculoskeletalBody
+from olfc.body import BodyState, BodyWrapper, MusculoskeletalBody
 from olfc.errors import OlfcError, TensionLimitError
 from olfc.geometric import GeometricModel
 
@@ -43,7 +43,7 @@ class DitherConfig:
             )
 
 
-class DitheredBody:
+class DitheredBody(BodyWrapper):
     """`body` whose settled commands end with a decaying dither around the target lengths.
 
     Args:
@@ -104,36 +104,7 @@ class DitheredBody:
         """True when a settled command would be dithered (enabled, with cycles and a positive amplitude)."""
         return self.enabled and self.config.cycles > 0 and self.config.amplitude * self.scale > 0
 
-    def __getattr__(self, name: str):
-        return getattr(self.body, name)
-
     # -------------------------------------------------------------------- body interface
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return self.body.joint_names
-
-    @property
-    def muscle_names(self) -> tuple[str, ...]:
-        return self.body.muscle_names
-
-    @property
-    def joint_limits(self) -> np.ndarray:
-        return self.body.joint_limits
-
-    @property
-    def length_range(self) -> np.ndarray:
-        return self.body.length_range
-
-    @property
-    def tension_limit(self) -> np.ndarray:
-        return self.body.tension_limit
-
-    def state(self) -> BodyState:
-        return self.body.state()
-
-    def zero_posture_lengths(self) -> np.ndarray:
-        return self.body.zero_posture_lengths()
-
     def command(self, length_ref: np.ndarray, duration: float = 3.0, settle: bool = True) -> BodyState:
         """Ramp to `length_ref` [m]; with `settle` (and the dither enabled) dither around it, then settle."""
         c = self.config
