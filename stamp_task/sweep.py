@@ -9,9 +9,10 @@ marks (face–paper contact before the press with the face centre farther than 3
 before and after learning; all contact before the press and its farthest point from x_place [mm]), the body time
 [s] and command count of the before run, the learning phase and the after run. Units: mm, N, s.
 
-Each body's calibration and each run is a run of `olfc.experiments.fanout` in its own folder: `--jobs N` runs N
-at a time (`--backend ray [--address ADDR]` on Ray), a rerun keeps the runs finished with the same options, and
-`--merge DIR` rebuilds the summary from DIR's finished runs (docs/parallel_runs.md).
+Each body's calibration and each run is a run of `olfc.experiments.fanout` in its own folder (a run starts once
+its body's calibration has finished): `--jobs N` runs N at a time (`--backend ray [--address ADDR]` on Ray), a
+rerun keeps the runs finished with the same options, and `--merge DIR` rebuilds the summary from DIR's finished
+runs (docs/parallel_runs.md).
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ __all__ = ["SweepRun", "calibrate_body", "curve_summary", "stamp_run", "summaris
 
 #: Options that say how the runs run, not what they compute (kept out of the sweep's config).
 _FANOUT_KEYS = ("jobs", "backend", "address", "merge")
+
+#: What the sweep's runs import, for the fan-out's worker processes to import once.
+_WORKER_IMPORTS = ("stamp_task.cli", "stamp_task.sim_calibration")
 
 log = logging.getLogger(__name__)
 
@@ -164,7 +168,7 @@ def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
                 name = f"body{b}_offset{o:+g}mm" + (f"_seed{s}" if len(seeds) > 1 else "")
                 cal = calibrations[b]
                 extra = {"calibration_file": str(out / cal.name / "calibration.json"), "cache_dir": cache}
-                runs.append(RunSpec(name, stamp_run, SweepRun(task, cal.config), extra))
+                runs.append(RunSpec(name, stamp_run, SweepRun(task, cal.config), extra, after=(cal.name,)))
     return list(calibrations.values()), runs
 
 
@@ -217,8 +221,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
     fanout: dict = {"jobs": options.jobs, "backend": options.backend}
     try:
         if merge is None:
-            run_all(calibrations, args.out, options, desc="stamp sweep calibrations")
-            metrics = run_all(runs, args.out, options, desc="stamp sweep")
+            specs = [*calibrations, *runs]  # a run starts once its body's calibration has finished
+            metrics = run_all(specs, args.out, options, desc="stamp sweep", preload=_WORKER_IMPORTS)
+            metrics = metrics[len(calibrations) :]
         else:
             done, missing, _ = collect(runs, args.out)
             if not done:

@@ -12,8 +12,11 @@ config. `run_all` runs the specs and returns every run's metrics (loaded from it
 - **Determinism.** Each run starts from its own seed (torch, numpy's and Python's global generators seeded
   from its hash) on one thread (`torch.set_num_threads(1)`; `OMP_NUM_THREADS=1` etc. in worker processes),
   so its numbers do not depend on `jobs`, on the backend or on what ran before it in the process.
-- **Backends.** `jobs=1` (local) runs in this process; `jobs>1` in that many spawned processes; `backend="ray"`
-  as Ray tasks, on a local instance or the cluster at `address`; `jobs=0`: one per CPU.
+- **Order.** A run with `after` starts once those runs have finished; a tool passes all its runs to one
+  `run_all` call (prerequisites first) so that no run waits for more than its own prerequisites.
+- **Backends.** `jobs=1` (local) runs in this process; `jobs>1` in that many worker processes, forked from a
+  server that imported the run modules once; `backend="ray"` as Ray tasks, on a local instance or the cluster
+  at `address`; `jobs=0`: one per CPU (olfc.experiments.fanout_pool).
 - **Failures.** A failed run records `status: failed` and its traceback in its metrics.json; no new run
   starts and `RunFailedError` names it. Ctrl-C or a killed worker loses only the runs in progress.
 - **Merge.** `write_plan` / `read_plan`: the tool's options in `OUT/fanout.json`, for `--merge OUT`.
@@ -31,11 +34,8 @@ import logging
 import os
 import random
 import traceback
-from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
+from olfc.experiments.fanout_pool import FanoutError, run_local, run_ray
 from olfc.experiments.report import to_jsonable
 from olfc.outputs import write_status, write_text_atomic
 
@@ -65,14 +66,8 @@ __all__ = [
 BACKENDS = ("local", "ray")
 #: The plan file of a fanned-out tool in its output folder.
 PLAN_FILE = "fanout.json"
-#: Environment of every worker process: one thread per BLAS / OpenMP pool.
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 log = logging.getLogger(__name__)
-
-
-class FanoutError(OlfcError):
-    """Bad fan-out options, a missing plan, or a worker that died."""
 
 
 class RunFailedError(OlfcError):
@@ -82,12 +77,15 @@ class RunFailedError(OlfcError):
 @dataclass(frozen=True)
 class RunSpec:
     """One run: its folder `name` under the output folder, `fn(config, run_dir, **extra)` (a module-level
-    function that writes `run_dir/metrics.json`) and its `config` (hashed); `extra` is passed along unhashed."""
+    function that writes `run_dir/metrics.json`) and its `config` (hashed); `extra` is passed along unhashed.
+    `after`: names of runs listed before it in the same `run_all` call that must finish before it starts (not
+    hashed: what the run takes from them belongs in its config)."""
 
     name: str
     fn: Callable[..., Any]
     config: Any
     extra: dict = field(default_factory=dict)
+    after: tuple[str, ...] = ()
 
     @property
     def config_hash(self) -> str:
@@ -176,21 +174,6 @@ def collect(specs: list[RunSpec], out_dir: Path) -> tuple[dict[str, dict], list[
     return done, missing, stale
 
 
-@contextmanager
-def _environment(values: dict[str, str]) -> Iterator[None]:
-    """`values` in os.environ while the block runs (inherited by the processes it starts)."""
-    old = {k: os.environ.get(k) for k in values}
-    os.environ.update(values)
-    try:
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 def execute(spec: RunSpec, out_dir: str) -> tuple[str, str | None]:
     """Run `spec` in `out_dir` seeded from its hash on one torch thread; stamp its hash into its metrics.json.
     Returns (name, None) or (name, reason) when it failed (reason, traceback in its metrics.json)."""
@@ -219,83 +202,30 @@ def execute(spec: RunSpec, out_dir: str) -> tuple[str, str | None]:
         torch.set_num_threads(threads)
 
 
-#: Called with (run name, failure reason or None) as each run ends; False: start no further run.
-Report = Callable[[str, "str | None"], bool]
+def _check_order(specs: list[RunSpec]) -> None:
+    names: set[str] = set()
+    for spec in specs:
+        if spec.name in names:
+            raise FanoutError(f"run names must be unique, got {[s.name for s in specs]}")
+        if not names.issuperset(spec.after):
+            later = sorted(set(spec.after) - names)
+            raise FanoutError(f"run {spec.name} comes after runs not listed before it: {later}")
+        names.add(spec.name)
 
 
-def _local(pending: list[RunSpec], out: str, jobs: int, report: Report) -> None:
-    if jobs == 1:
-        for spec in pending:
-            if not report(*execute(spec, out)):
-                return
-        return
-    with _environment(WORKER_ENV):  # the workers start in `submit`
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
-        futures = {pool.submit(execute, spec, out): spec.name for spec in pending}
-    try:
-        remaining = set(futures)
-        while remaining:
-            finished, remaining = wait(remaining, return_when=FIRST_COMPLETED)
-            for f in finished:
-                if f.cancelled():
-                    continue
-                try:
-                    result = f.result()
-                except Exception as exc:  # BrokenProcessPool: a worker was killed
-                    raise FanoutError(f"a worker process died while running {futures[f]} ({exc})") from exc
-                if not report(*result):
-                    for g in remaining:
-                        g.cancel()  # the runs not started; the running ones finish
-    except BaseException:  # Ctrl-C or a dead worker: end the runs in progress (the finished ones are saved)
-        for f in futures:
-            f.cancel()
-        for p in list((getattr(pool, "_processes", None) or {}).values()):
-            if p.is_alive():
-                p.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _ray(pending: list[RunSpec], out: str, jobs: int, address: str | None, report: Report) -> None:
-    try:
-        import ray
-    except ImportError as exc:
-        raise FanoutError("--backend ray needs ray: pip install 'olfc[ray]'") from exc
-    env = {"env_vars": {**WORKER_ENV, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}}
-    started = not ray.is_initialized()
-    if started:
-        kwargs = {"address": address} if address else {"num_cpus": jobs or os.cpu_count(), "include_dashboard": False}
-        ray.init(runtime_env=env, log_to_driver=False, **kwargs)
-    queue, running = list(pending), {}
-    try:
-        window = jobs or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        remote = ray.remote(num_cpus=1)(execute)
-        while queue or running:
-            while queue and len(running) < window:
-                spec = queue.pop(0)
-                running[remote.remote(spec, out)] = spec.name
-            ready, _ = ray.wait(list(running), num_returns=1)
-            name = running.pop(ready[0])
-            try:
-                result = ray.get(ready[0])
-            except Exception as exc:  # the worker died (`execute` returns the run's own failures)
-                raise FanoutError(f"the Ray worker running {name} failed: {exc}") from exc
-            if not report(*result):
-                queue.clear()
-    finally:
-        for ref in running:
-            ray.cancel(ref, force=True)
-        if started:
-            ray.shutdown()
-
-
-def run_all(specs: list[RunSpec], out_dir: Path, options: FanoutOptions = FanoutOptions(), desc: str = "runs") -> list:
-    """Run the unfinished `specs` (see the module docstring) and return every run's metrics in spec order.
+def run_all(
+    specs: list[RunSpec],
+    out_dir: Path,
+    options: FanoutOptions = FanoutOptions(),
+    desc: str = "runs",
+    preload: Iterable[str] = (),
+) -> list:
+    """Run the unfinished `specs` (see the module docstring), each once its `after` runs have finished, and
+    return every run's metrics in spec order. `preload`: modules local worker processes import once before
+    their first run, besides torch and the run functions' modules (olfc.experiments.fanout_pool).
     `RunFailedError` names the first run that failed, after the runs in progress have finished."""
+    _check_order(specs)
     names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        raise FanoutError(f"run names must be unique, got {names}")
     out = str(Path(out_dir).resolve())
     done, missing, stale = collect(specs, out_dir)
     if done:
@@ -315,10 +245,10 @@ def run_all(specs: list[RunSpec], out_dir: Path, options: FanoutOptions = Fanout
 
         with bar:
             if options.backend == "ray":
-                _ray(pending, out, options.jobs, options.address, report)
+                run_ray(pending, execute, out, options.jobs, options.address, set(done), report)
             else:
-                jobs = options.jobs or os.cpu_count() or 1
-                _local(pending, out, min(jobs, len(pending)), report)
+                jobs = min(options.jobs or os.cpu_count() or 1, len(pending))
+                run_local(pending, execute, out, jobs, set(done), report, preload)
     if failures:
         name, reason = failures[0]
         more = f"; {len(failures) - 1} more failed" if len(failures) > 1 else ""

@@ -32,6 +32,10 @@ def draw(config: dict, run_dir: Path) -> None:
 
     if config.get("fail"):
         raise ValueError(f"bad value {config['x']}")
+    if config.get("slow"):
+        time.sleep(config["slow"])
+    if config.get("needs") and not _finished(run_dir.parent / config["needs"]):
+        raise ValueError(f"{config['needs']} has not finished")
     if config.get("die_after"):  # a killed worker, once the other run has finished
         other = run_dir.parent / config["die_after"] / "metrics.json"
         for _ in range(600):
@@ -49,6 +53,11 @@ def draw(config: dict, run_dir: Path) -> None:
     (run_dir / "metrics.json").write_text(json.dumps(values))
     with open(run_dir.parent / "calls.txt", "a") as fh:
         fh.write(run_dir.name + "\n")
+
+
+def _finished(run_dir: Path) -> bool:
+    path = run_dir / "metrics.json"
+    return path.is_file() and "config_hash" in json.loads(path.read_text())
 
 
 def other(config: dict, run_dir: Path) -> None:
@@ -110,6 +119,21 @@ def test_the_ray_backend_gives_the_numbers_one_process_gives(tmp_path):
     one = run_all(_specs(2), tmp_path / "one", FanoutOptions(progress=False))
     two = run_all(_specs(2), tmp_path / "ray", FanoutOptions(jobs=2, backend="ray", progress=False))
     assert _results(one) == _results(two) and {m["omp_threads"] for m in two} == {"1"}
+
+
+def test_a_run_starts_only_once_the_runs_it_comes_after_have_finished(tmp_path):
+    """On two processes run1 waits for the slow run0 while run2 takes the free process; a run may name only runs
+    listed before it."""
+    specs = [
+        RunSpec("run0", draw, {"x": 0, "slow": 1.0}),
+        RunSpec("run1", draw, {"x": 1, "needs": "run0"}, after=("run0",)),
+        RunSpec("run2", draw, {"x": 2}),
+    ]
+    metrics = run_all(specs, tmp_path / "out", FanoutOptions(jobs=2, progress=False))
+    assert [m["x"] for m in metrics] == [0, 1, 2]
+    assert _calls(tmp_path / "out").index("run2") < _calls(tmp_path / "out").index("run1")
+    with pytest.raises(FanoutError, match=r"run1 comes after runs not listed before it: \['run2'\]"):
+        run_all([specs[0], RunSpec("run1", draw, {"x": 1}, after=("run2",)), specs[2]], tmp_path / "bad")
 
 
 def test_a_failed_run_is_named_recorded_and_run_again(tmp_path):

@@ -85,7 +85,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(sequential, 
     monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda *a, **k: pytest.fail("calibrated"))
     assert _sweep(out, sequential.parent / "cache") == 0
     assert ran == [RUNS[1]]
-    assert "1 of 2 runs already finished" in capsys.readouterr().err
+    assert "2 of 3 runs already finished" in capsys.readouterr().err  # the calibration and one run
     _assert_same_runs(sequential, out)
     stale = json.loads((out / RUNS[0] / "metrics.json").read_text()) | {"config_hash": "0" * 16}
     (out / RUNS[0] / "metrics.json").write_text(json.dumps(stale))
