@@ -29,12 +29,20 @@ from pathlib import Path
 
 from olfc.design import DEFAULT_DESIGN
 from olfc.errors import OlfcError
-from olfc.experiments.fanout import RunSpec, add_fanout_options, collect, fanout_options, read_plan, run_all, write_plan
+from olfc.experiments.fanout import (
+    RunSpec,
+    add_fanout_options,
+    collect,
+    fanout_options,
+    read_plan,
+    run_all,
+    start_workers,
+    write_plan,
+)
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir
 from stamp_task.design_option import add_design_option, check_stamp_design
-from stamp_task.routine_options import add_routine_options, routine_overrides
 from stamp_task.sweep_summary import (
     curve_summary,
     padded_curves,
@@ -50,7 +58,7 @@ __all__ = ["SweepRun", "calibrate_body", "curve_summary", "stamp_run", "summaris
 _FANOUT_KEYS = ("jobs", "backend", "address", "merge")
 
 #: What the sweep's runs import, for the fan-out's worker processes to import once.
-_WORKER_IMPORTS = ("stamp_task.cli", "stamp_task.sim_calibration")
+_WORKER_IMPORTS = (__name__, "stamp_task.cli", "stamp_task.sim_calibration")
 
 log = logging.getLogger(__name__)
 
@@ -115,6 +123,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
     p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
     p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
+    from stamp_task.routine_options import add_routine_options  # torch, MuJoCo etc.: after `start_workers`
+
     add_routine_options(p)
     add_run_options(p)
     add_design_option(p)
@@ -132,6 +142,8 @@ def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
     seeds = _comma_list(args.seed, int)
     if not bodies or not offsets or not seeds:
         raise OlfcError("--body-seeds, --marker-offsets-mm and --seed must not be empty")
+    from stamp_task.routine_options import routine_overrides
+
     routine = routine_overrides(args)
     calibrations = {
         b: RunSpec(
@@ -199,7 +211,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
     """`stamp-sweep`: exit 0 done, 1 a run failed or the sweep was interrupted, 2 bad input."""
     from stamp_task.outcome import failed
 
-    args = _parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    argv = join_negative_values(sys.argv[1:] if argv is None else list(argv))
+    start_workers(argv, _WORKER_IMPORTS)  # importing while this process imports the task's modules
+    args = _parser().parse_args(argv)
     apply_verbosity(args)
     merge = args.merge
     try:

@@ -43,7 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 from olfc.errors import OlfcError
-from olfc.experiments.fanout_pool import FanoutError, run_local, run_ray
+from olfc.experiments.fanout_pool import FanoutError, run_local, run_ray, start_server
 from olfc.experiments.report import to_jsonable
 from olfc.outputs import write_status, write_text_atomic
 
@@ -60,6 +60,7 @@ __all__ = [
     "fanout_options",
     "read_plan",
     "run_all",
+    "start_workers",
     "write_plan",
 ]
 
@@ -130,6 +131,21 @@ def add_fanout_options(parser: argparse.ArgumentParser) -> None:
 def fanout_options(args: argparse.Namespace) -> FanoutOptions:
     """The `FanoutOptions` of parsed `add_fanout_options` arguments (`FanoutError` for bad values)."""
     return FanoutOptions(args.jobs, args.backend, args.address, not getattr(args, "no_progress", False))
+
+
+def start_workers(argv: list[str], modules: Iterable[str]) -> None:
+    """Start the local workers' server, importing `modules` (those of the run functions and `preload`), if
+    `argv` asks for local workers (`--jobs` other than 1, no `--merge`): a tool calls it before its own heavy
+    imports, so that both import at once. Options it cannot read start nothing; `run_all` starts the server
+    anyway."""
+    p = argparse.ArgumentParser(add_help=False, allow_abbrev=False, exit_on_error=False)
+    add_fanout_options(p)
+    try:
+        args = p.parse_known_args(argv)[0]
+    except argparse.ArgumentError:
+        return
+    if args.jobs != 1 and args.backend == "local" and args.merge is None:
+        start_server(["torch", __name__, *modules])
 
 
 def write_plan(out_dir: Path, tool: str, config: dict) -> Path:

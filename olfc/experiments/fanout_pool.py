@@ -25,7 +25,7 @@ from typing import Any
 
 from olfc.errors import OlfcError
 
-__all__ = ["WORKER_ENV", "FanoutError", "run_local", "run_ray"]
+__all__ = ["WORKER_ENV", "FanoutError", "run_local", "run_ray", "start_server"]
 
 #: Environment of every worker process: one thread per BLAS / OpenMP pool.
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
@@ -83,15 +83,22 @@ def _drive(
         go = report(name, reason) and go
 
 
-def _pool(jobs: int, modules: Iterable[str]) -> ProcessPoolExecutor:
-    """`jobs` worker processes forked from the forkserver (which imports `modules` once), or spawned."""
+def start_server(modules: Iterable[str]) -> bool:
+    """Start the forkserver of the local workers (with `WORKER_ENV`), importing `modules` while this process
+    goes on; nothing if it runs already. False where there is no forkserver."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
-        return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(sorted(modules))
+        return False
+    multiprocessing.get_context("forkserver").set_forkserver_preload(sorted(modules))
     from multiprocessing import forkserver
 
-    forkserver.ensure_running()  # starts importing `modules` while this process goes on
+    with _environment(WORKER_ENV):
+        forkserver.ensure_running()
+    return True
+
+
+def _pool(jobs: int, modules: Iterable[str]) -> ProcessPoolExecutor:
+    """`jobs` worker processes forked from the forkserver (which imports `modules` once), or spawned."""
+    context = multiprocessing.get_context("forkserver" if start_server(modules) else "spawn")
     return ProcessPoolExecutor(max_workers=jobs, mp_context=context)
 
 
