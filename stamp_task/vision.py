@@ -21,6 +21,7 @@ from stamp_task.planar_pose import FlipPolicy, select_planar_solution, solve_pla
 from stamp_task.scene_camera import SceneCamera, VisionError
 
 __all__ = [
+    "APRILTAG_PIXEL_SHIFT",
     "BoardObservation",
     "FlipPolicy",
     "FrameObservation",
@@ -31,6 +32,13 @@ __all__ = [
     "select_planar_solution",
     "solve_planar_pose",
 ]
+
+
+#: Shift [px] from the corners of `CORNER_REFINE_APRILTAG` to OpenCV's pixel convention. OpenCV's AprilTag quad fit
+#: takes (0, 0) at the top-left corner of the top-left pixel (the AprilTag library's convention), OpenCV and the
+#: calibrated camera at that pixel's centre: its corners come out half a pixel right of and below the others'
+#: (exactly, on a marker drawn on the pixel grid; `tests/stamp_task/test_vision.py`).
+APRILTAG_PIXEL_SHIFT = -0.5
 
 
 @dataclass(frozen=True)
@@ -98,12 +106,17 @@ class MarkerTracker:
             raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
         # Two detectors: AprilTag edge-fit corner refinement first (on the 1280x960 renders of the ~75 px hand
         # board: board positions 1.3 mm median / 3.0 mm max off, SUBPIX 3.4 / 6.6 mm; 18 ms instead of 3 ms),
-        # then SUBPIX for the markers it missed (it drops about one in five obliquely seen boards).
+        # then SUBPIX for the markers it missed (it drops about one in five obliquely seen boards). Each detector
+        # comes with the shift [px] that puts its corners in OpenCV's pixel convention (`APRILTAG_PIXEL_SHIFT`).
         self._detectors = []
-        for method in (cv2.aruco.CORNER_REFINE_APRILTAG, cv2.aruco.CORNER_REFINE_SUBPIX):
+        for method, shift in (
+            (cv2.aruco.CORNER_REFINE_APRILTAG, APRILTAG_PIXEL_SHIFT),
+            (cv2.aruco.CORNER_REFINE_SUBPIX, 0.0),
+        ):
             params = cv2.aruco.DetectorParameters()
             params.cornerRefinementMethod = method
-            self._detectors.append(cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params))
+            detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(code), params)
+            self._detectors.append((detector, np.full(2, shift)))
         self._expected_ids = {calibration.markers.desk_marker_id, *calibration.markers.hand_board.ids}
         self._board_corners = np.vstack([self.board.object_corners(i) for i in self.board.ids])  # (4n, 3) [m]
         self.T_camera_board_prev = None
@@ -148,12 +161,13 @@ class MarkerTracker:
         if region is not None and not cropped:
             img = region.crop(img)
         gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
-        shift = np.zeros(2) if region is None else region.offset
+        offset = np.zeros(2) if region is None else region.offset
         expected = self._expected_ids if region is None else set(self.board.ids)
         out: dict[int, np.ndarray] = {}
-        for detector in self._detectors:
+        for detector, convention in self._detectors:
             corners, ids, _ = detector.detectMarkers(gray)
             if ids is not None:
+                shift = offset + convention
                 for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
                     out.setdefault(int(i), np.asarray(c, float).reshape(4, 2) + shift)  # first detector wins
             if expected <= out.keys():

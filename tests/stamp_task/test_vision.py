@@ -83,3 +83,41 @@ def test_unambiguous_solution_is_vetoed_only_by_a_clear_contradiction():
     assert select_planar_solution([best_30, other_fits], [0.1, 0.9], prior, policy)[0] == 0
     idx, _, reason = select_planar_solution([best_60, other_fits], [0.1, 0.9], prior, policy)
     assert idx is None and "prior" in reason
+
+
+def _grid_board_image(side: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """A gray image with the hand board's markers drawn on the pixel grid (`side` px each) and their true outer
+    corners [px] in OpenCV's convention (integer coordinates at pixel centres: a marker covering pixels x0..x1 has
+    its edges at x0 − 0.5 and x1 + 0.5)."""
+    dic = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    img = np.full((CAM.height, CAM.width), 255, np.uint8)
+    true = {}
+    for i, (col, row) in zip(BOARD.ids, ((0, 0), (1, 0), (0, 1), (1, 1)), strict=True):
+        x0, y0 = 200 + col * (side + 20), 120 + row * (side + 20)
+        img[y0 : y0 + side, x0 : x0 + side] = cv2.aruco.generateImageMarker(dic, i, side)
+        a, b = x0 - 0.5, x0 + side - 0.5
+        c, d = y0 - 0.5, y0 + side - 0.5
+        true[i] = np.array([[a, c], [b, c], [b, d], [a, d]])
+    return img, true
+
+
+@pytest.mark.parametrize("side", [60, 96])
+def test_detected_corners_use_the_opencv_pixel_convention(side):
+    """Markers drawn exactly on the pixel grid are detected at their true corners (< 0.1 px), in the convention
+    of the calibrated camera; AprilTag's raw corners sit half a pixel right and below."""
+    from calibration.files import Calibration, MarkerSpec
+    from stamp_task.vision import APRILTAG_PIXEL_SHIFT, MarkerTracker
+
+    tracker = MarkerTracker(Calibration(CAM, np.eye(4), MarkerSpec("DICT_4X4_50", 0, 0.05, BOARD), np.eye(4)))
+    img, true = _grid_board_image(side)
+    corners = tracker.detect(img)
+    assert set(BOARD.ids) <= corners.keys()
+    for i in BOARD.ids:
+        np.testing.assert_allclose(corners[i], true[i], atol=0.1)
+    p = cv2.aruco.DetectorParameters()
+    p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_APRILTAG
+    raw, ids, _ = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), p).detectMarkers(
+        img
+    )
+    for c, i in zip(raw, ids.ravel(), strict=True):
+        np.testing.assert_allclose(c.reshape(4, 2) + APRILTAG_PIXEL_SHIFT, true[int(i)], atol=0.1)
