@@ -43,6 +43,11 @@ R_HAND_BOARD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 # A MuJoCo box shows its texture unmirrored only on its +z face (image right = +x, image up = +y).
 _R_CHARUCO_GEOM = np.diag([1.0, -1.0, -1.0])  # OpenCV ChArUco frame in the textured box's frame
 _HALF_THICK = 0.0005  # half thickness of marker plates [m]
+# Half thickness of the hand board's printed markers [m]: flush with the board like ink or a label. Plates of
+# `_HALF_THICK` would stand out of the board and show black side walls when seen obliquely: their detected
+# corners then sit off the board plane that the calibration and the estimator model (about 0.3 px larger markers,
+# 0.25 px shifted, at 1280x960).
+_PRINT_HALF_THICK = 0.00001
 _PARKED = np.array([-3.0, 0.0, 0.0])  # ChArUco jig out of view (behind the camera) [m]
 
 
@@ -323,20 +328,20 @@ class StampScene:
         hand.add_geom(  # the mount: a grey block from the back of the hand up to the board
             name="hand_board_mount",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[(T[0, 3] - 0.02) / 2 - 2 * _HALF_THICK, 0.03, 0.03],
-            pos=[(T[0, 3] + 0.02) / 2 - 2 * _HALF_THICK, 0.0, T[2, 3]],
+            size=[(T[0, 3] - 0.02) / 2 - _HALF_THICK - _PRINT_HALF_THICK, 0.03, 0.03],
+            pos=[(T[0, 3] + 0.02) / 2 - _HALF_THICK - _PRINT_HALF_THICK, 0.0, T[2, 3]],
             rgba=[0.4, 0.4, 0.4, 1],
             **massless,
         )
         R_hand_geom = T[:3, :3]  # marker plate +z face = board surface, plate axes = board axes
-        # One white backing plate (markers' white surround), the black markers on top: plates with their
+        # One white backing plate (markers' white surround), the black markers printed on it: plates with their
         # own white borders would overlap their neighbours and hide the inner marker edges.
         extent = float(np.abs(c.hand_marker_centers).max()) + c.hand_marker_size / 2.0 + c.hand_marker_size / 6.0
         hand.add_geom(
             name="hand_board_backing",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[extent, extent, _HALF_THICK],
-            pos=list(T[:3, 3] + R_hand_geom @ np.array([0.0, 0.0, -3 * _HALF_THICK])),
+            pos=list(T[:3, 3] + R_hand_geom @ np.array([0.0, 0.0, -_HALF_THICK - 2 * _PRINT_HALF_THICK])),
             quat=list(quaternion_wxyz(R_hand_geom)),
             rgba=[1, 1, 1, 1],
             **massless,
@@ -344,11 +349,11 @@ class StampScene:
         for marker_id, (u, v) in zip(c.hand_board_ids, c.hand_marker_centers, strict=True):
             name = f"hand_marker_{marker_id}"
             half = self._marker_material(spec, name, marker_id, c.dictionary, border=False) * c.hand_marker_size
-            center = T[:3, 3] + R_hand_geom @ np.array([u, v, -_HALF_THICK])
+            center = T[:3, 3] + R_hand_geom @ np.array([u, v, -_PRINT_HALF_THICK])
             hand.add_geom(
                 name=name,
                 type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[half, half, _HALF_THICK],
+                size=[half, half, _PRINT_HALF_THICK],
                 pos=list(center),
                 quat=list(quaternion_wxyz(R_hand_geom)),
                 material=name,
