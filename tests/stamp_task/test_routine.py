@@ -383,7 +383,9 @@ def test_short_end_to_end(tmp_path):
     assert saved["config"]["variant"] == "band_edge" and saved["config"]["dither_deg"] == 0.0  # plain commands
     assert saved["dither"] is None
     assert saved["routine_config"]["press"]["mode"] == "force"
-    lift_steps = [s["reason"] for s in saved["after"]["steps"] if s["phase"] == "lift"]
+    steps = saved["after"]["steps"]
+    pressed = max(i for i, s in enumerate(steps) if s["phase"] == "press")  # a missed touchdown lifts before it
+    lift_steps = [s["reason"] for s in steps[pressed + 1 :] if s["phase"] == "lift"]
     assert lift_steps[0] == "release the press" and lift_steps[-1] == "up to 50 mm", lift_steps
     assert saved["config"]["stamp_gimbal"] == 0.3  # the self-aligning mount is the default
     assert saved["frames"]["occluded"] > 0
