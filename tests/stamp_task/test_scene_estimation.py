@@ -59,6 +59,32 @@ def test_board_observed_and_pose_close_to_truth(visible):
     assert dp < 0.010 and np.rad2deg(dr) < 3.0
 
 
+def test_detected_board_corners_match_their_true_projections(visible):
+    """At θ_cmd the hand board's detected marker corners sit on their true projections: mean offset < 0.15 px per
+    axis, every corner < 0.3 px, markers within 0.06 px of their true size. AprilTag corners left in AprilTag's
+    pixel convention are 0.4 px off; markers standing out of the board plane look 0.12 px larger."""
+    import cv2
+
+    from calibration.transforms import rvec_tvec
+
+    arm, _, cal, _, image = visible
+    rvec, tvec = rvec_tvec(invert(true_T_world_camera(arm.model, arm.data)) @ true_site_pose(arm.model, arm.data))
+    corners = MarkerTracker(cal).detect(image)
+    board = cal.markers.hand_board
+    assert set(board.ids) <= corners.keys()
+    offsets, growth = [], []
+    for i in board.ids:
+        true, _ = cv2.projectPoints(board.object_corners(i), rvec, tvec, cal.camera.matrix, cal.camera.dist)
+        true = true.reshape(4, 2)
+        offsets.append(corners[i] - true)
+        centre = true.mean(axis=0)
+        radial = np.linalg.norm(corners[i] - centre, axis=1) - np.linalg.norm(true - centre, axis=1)
+        growth.append(np.sqrt(2.0) * radial.mean())  # change of the marker's side [px]
+    offsets = np.array(offsets).reshape(-1, 2)
+    assert np.all(np.abs(offsets.mean(axis=0)) < 0.15), offsets.mean(axis=0)
+    assert np.abs(offsets).max() < 0.3 and abs(np.mean(growth)) < 0.06, (np.abs(offsets).max(), np.mean(growth))
+
+
 @pytest.mark.parametrize("offset_m", [0.0, 0.03, 0.3])
 def test_board_region_gives_the_full_frame_result(visible, offset_m):
     """With the prior board pose at the truth the board is found in a crop; with the prior 3 cm off (region cuts
