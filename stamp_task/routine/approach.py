@@ -15,13 +15,19 @@ from stamp_task.routine.context import RunContext
 __all__ = ["WAYPOINTS_DEG", "approach", "reach_waypoints"]
 
 #: Joint-space waypoints [deg] from the hanging pose: raise the arm sideways, bend the elbow, swing over the desk.
+#: Fed forward through the design model, a waypoint lands up to 40 mm lower on a body (sag, friction); the last one
+#: puts the face 83 mm above the paper on the design model (a last waypoint 48 mm above it touched the paper 118 mm
+#: from x_place on body seed 2).
 WAYPOINTS_DEG: tuple[tuple[float, ...], ...] = (
     (30.0, 0.0, 0.0, 0.0, 0.0),
     (60.0, 0.0, 0.0, 0.0, 0.0),
     (60.0, 0.0, 0.0, -60.0, 0.0),
     (60.0, 0.0, 0.0, -120.0, 0.0),
-    (50.0, -5.0, -25.0, -120.0, 30.0),
+    (50.0, -5.0, -25.0, -130.0, 30.0),
 )
+
+#: Least height [m] of the face above the paper at every waypoint on the design model.
+WAYPOINT_CLEARANCE_M = 0.07
 
 
 def reach_waypoints(run: RunContext) -> None:

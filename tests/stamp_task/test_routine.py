@@ -12,7 +12,16 @@ from olfc.errors import OlfcError
 from olfc.geometric import GeometricModel
 from olfc.sim import SimArmConfig, SimulatedArm
 from stamp_task.imprint import ImprintRecorder
-from stamp_task.routine import WAYPOINTS_DEG, JointSensorSource, Measurement, RoutineConfig, StampRoutine, lift, press
+from stamp_task.routine import (
+    WAYPOINTS_DEG,
+    JointSensorSource,
+    Measurement,
+    RoutineConfig,
+    StampRoutine,
+    approach,
+    lift,
+    press,
+)
 from stamp_task.routine import config as rc
 from stamp_task.scene import SceneConfig, StampScene
 from stamp_task.targets import StampIK, UnreachableTargetError, stamp_targets
@@ -48,6 +57,20 @@ def test_ik_meets_five_constraints_within_limits():
         assert np.linalg.norm(p - x) < 1e-4  # 3 position constraints
         assert np.rad2deg(np.arccos(np.clip(a[2], -1, 1))) < 0.1  # axis vertical (2 constraints), face down
         assert np.all(r.theta >= ik.kin.lower) and np.all(r.theta <= ik.kin.upper)
+
+
+def test_waypoints_over_the_paper_keep_the_face_clear_of_it():
+    """A feed-forward waypoint lands lower on a real body than on the design model: over the paper (within 150 mm of
+    its centre) every waypoint keeps the design-model face `WAYPOINT_CLEARANCE_M` above it."""
+    c = SceneConfig()
+    ik = StampIK(c.stamp_face_center_hand)
+    over = 0
+    for deg in WAYPOINTS_DEG:
+        p = ik.face_pose(np.deg2rad(deg))[0]
+        if np.linalg.norm(p[:2] - np.asarray(c.paper_center)) < 0.15:
+            over += 1
+            assert p[2] - PAPER_Z >= approach.WAYPOINT_CLEARANCE_M, deg
+    assert over >= 1  # the last waypoint is over the paper
 
 
 def test_unreachable_target_is_a_clear_error():
