@@ -104,10 +104,11 @@ class MarkerTracker:
         code = getattr(cv2.aruco, calibration.markers.dictionary, None)
         if not isinstance(code, int):
             raise VisionError(f"unknown ArUco dictionary {calibration.markers.dictionary!r} in the calibration")
-        # Two detectors: AprilTag edge-fit corner refinement first (on the 1280x960 renders of the ~75 px hand
-        # board: board positions 1.3 mm median / 3.0 mm max off, SUBPIX 3.4 / 6.6 mm; 18 ms instead of 3 ms),
-        # then SUBPIX for the markers it missed (it drops about one in five obliquely seen boards). Each detector
-        # comes with the shift [px] that puts its corners in OpenCV's pixel convention (`APRILTAG_PIXEL_SHIFT`).
+        # Two detectors: AprilTag edge-fit corner refinement first (on 1280x960 renders of a ~75 px hand board of
+        # 1 mm thick marker plates: board positions 1.3 mm median / 3.0 mm max off, SUBPIX 3.4 / 6.6 mm; 18 ms
+        # instead of 3 ms), then SUBPIX for the markers it missed (it drops about one in five obliquely seen boards).
+        # Each detector comes with the shift [px] that puts its corners in OpenCV's pixel convention
+        # (`APRILTAG_PIXEL_SHIFT`).
         self._detectors = []
         for method, shift in (
             (cv2.aruco.CORNER_REFINE_APRILTAG, APRILTAG_PIXEL_SHIFT),
