@@ -70,9 +70,28 @@ def test_gym_episode_matches_olfc_experiment(tmp_path, capsys):
     target = "20,-40,20,-70,20"
     out = tmp_path / "benchmark"
     code = experiment(
-        ["benchmark", "--out", str(out), "--no-progress", "--body-seeds", "1", "--seed", "1", f"--targets={target}",
-         *sizes, "--oracle-starts", "0", "--moonshot-episodes", "1", "--pretrain-samples", "300",
-         "--pretrain-epochs", "1", "--cache-dir", str(tmp_path / "cache")]
+        [
+            "benchmark",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--body-seeds",
+            "1",
+            "--seed",
+            "1",
+            f"--targets={target}",
+            *sizes,
+            "--oracle-starts",
+            "0",
+            "--moonshot-episodes",
+            "1",
+            "--pretrain-samples",
+            "300",
+            "--pretrain-epochs",
+            "1",
+            "--cache-dir",
+            str(tmp_path / "cache"),
+        ]
     )
     assert code == 0
     rows = json.loads((out / "metrics.json").read_text())["setups"][0]["controllers"]

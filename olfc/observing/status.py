@@ -46,7 +46,7 @@ class RunStatus:
 
     @property
     def heading(self) -> str:
-        """"label | phase" (the phase left out when empty or the same as the label)."""
+        """The heading "label | phase" (the phase left out when empty or the same as the label)."""
         phase = "" if self.phase == self.label else self.phase
         return " | ".join(t for t in (self.label, phase) if t)
 
