@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
 from collections.abc import Callable, Hashable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -53,6 +55,25 @@ def _environment(values: dict[str, str]) -> Iterator[None]:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+@contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """While the block runs, SIGTERM (a `kill`, a job scheduler's stop) raises KeyboardInterrupt in the main
+    thread, so a terminated tool ends its worker processes and reports the finished runs as Ctrl-C does, instead
+    of dying and leaving its workers running."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _drive(
@@ -106,8 +127,8 @@ def run_local(
     pending: list, task: Task, out: str, jobs: int, finished: set[str], report: Report, preload: Iterable[str] = ()
 ) -> None:
     """Run `pending` with `task` in this process (`jobs` 1) or in `jobs` worker processes that import the
-    modules of `task`, of the specs' functions and `preload` before their first run. Ctrl-C or a dead worker
-    ends the runs in progress (`FanoutError` for the latter)."""
+    modules of `task`, of the specs' functions and `preload` before their first run. Ctrl-C, SIGTERM or a dead
+    worker ends the runs in progress (`FanoutError` for the latter)."""
     if jobs == 1:
         results: dict[str, tuple[str, str | None]] = {}
 
@@ -118,7 +139,7 @@ def run_local(
         _drive(pending, 1, finished, start, lambda running: (k := next(iter(running)), results.pop(k)), report)
         return
     modules = {"torch", task.__module__, *(s.fn.__module__ for s in pending), *preload}
-    with _environment(WORKER_ENV):  # inherited by the forkserver or the spawned workers
+    with _environment(WORKER_ENV), _terminate_as_interrupt():  # the environment: for the forkserver or the workers
         _run_pool(pending, task, out, jobs, finished, report, modules)
 
 

@@ -33,6 +33,7 @@ def draw(config: dict, run_dir: Path) -> None:
     if config.get("fail"):
         raise ValueError(f"bad value {config['x']}")
     if config.get("slow"):
+        (run_dir / "pid").write_text(str(os.getpid()))
         time.sleep(config["slow"])
     if config.get("needs") and not _finished(run_dir.parent / config["needs"]):
         raise ValueError(f"{config['needs']} has not finished")
@@ -161,6 +162,51 @@ def test_a_killed_worker_loses_no_finished_run(tmp_path):
     specs[1] = RunSpec("run1", draw, {"x": 1})
     run_all(specs, out, FanoutOptions(jobs=2, progress=False))
     assert _calls(out) == ["run0", "run1"]
+
+
+_TERMINATED_SWEEP = """
+import sys
+sys.path.insert(0, {here!r})
+from pathlib import Path
+from olfc.experiments.fanout import FanoutOptions, RunSpec, run_all
+from test_fanout import draw
+specs = [RunSpec(f"run{{i}}", draw, {{"x": i, "slow": 60}}) for i in range(2)]
+try:
+    run_all(specs, Path({out!r}), FanoutOptions(jobs=2, progress=False))
+except KeyboardInterrupt:
+    sys.exit(1)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split()[0] != "Z"
+    except (FileNotFoundError, IndexError):
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process states from /proc")
+def test_a_terminated_fanout_ends_its_workers(tmp_path):
+    """SIGTERM to the tool ends its worker processes (no run keeps going after the tool is gone)."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    script = _TERMINATED_SWEEP.format(here=str(Path(__file__).parent), out=str(out))
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    pid_files = [out / f"run{i}" / "pid" for i in range(2)]
+    deadline = time.monotonic() + 60
+    while not all(f.is_file() and f.read_text() for f in pid_files) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    workers = [int(f.read_text()) for f in pid_files]
+    assert all(_alive(w) for w in workers)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 1
+    deadline = time.monotonic() + 10
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
 
 
 @pytest.mark.parametrize(
