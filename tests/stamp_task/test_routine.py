@@ -286,9 +286,11 @@ def test_a_missed_touchdown_is_lifted_counted_and_placed_again(scene_arm):
         def measure(self, state):
             m = inner.measure(state)
             height = None if m.x_face is None else m.x_face[2] - routine.targets.x_place[2]
-            if not bad and height is not None and height <= 0.003:  # read as on the paper, 6 mm off in x
+            # Read as on the paper 6 mm from x_place: the first two frames this low (the descent ends at the first,
+            # the touchdown judges the contact at the next when the first came during the descent).
+            if len(bad) < 2 and height is not None and height <= 0.003:
                 bad.append(True)
-                return dataclasses.replace(m, x_face=m.x_face + np.array([0.006, 0.0, -height]))
+                return dataclasses.replace(m, x_face=routine.targets.x_place + np.array([0.006, 0.0, 0.0]))
             return m
 
     routine.source = _OffOnThePaper()
