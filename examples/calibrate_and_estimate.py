@@ -8,7 +8,7 @@ hand-board markers and the muscle lengths. Usage: python examples/calibrate_and_
 import argparse
 from pathlib import Path
 
-from stamp_task.cli import EstimateConfig, run_estimation
+from stamp_task.estimate_cli import EstimateConfig, run_estimation
 from stamp_task.sim_calibration import CalibrateConfig, run_calibration
 
 

@@ -33,7 +33,6 @@ from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir
 from stamp_task.design_option import add_design_option, check_stamp_design
-from stamp_task.routine_options import add_routine_options, routine_overrides
 from stamp_task.sweep_summary import (
     curve_summary,
     padded_curves,
@@ -42,6 +41,7 @@ from stamp_task.sweep_summary import (
     summarise_sweep,
     summary_line,
 )
+from stamp_task.task_config import DITHER_HELP, VARIANT_HELP, TaskConfig, add_mount_and_press_options, task_config
 
 __all__ = ["SweepRun", "calibrate_body", "curve_summary", "stamp_run", "summarise_run", "sweep_main"]
 
@@ -64,7 +64,7 @@ class SweepRun:
     """One run of the sweep: the stamp task's config and that of the body's calibration it uses (a new
     calibration runs the task again)."""
 
-    task: object  # stamp_task.cli.TaskConfig
+    task: object  # stamp_task.task_config.TaskConfig
     calibration: object  # stamp_task.sim_calibration.CalibrateConfig
 
 
@@ -77,7 +77,7 @@ def calibrate_body(config, run_dir: Path) -> None:
 
 def stamp_run(config: SweepRun, run_dir: Path, calibration_file: str, cache_dir: str | None) -> None:
     """Fan-out run: `stamp-task` with `config.task` into `run_dir`, with the calibration in `calibration_file`."""
-    from stamp_task.cli import run_task
+    from stamp_task.task_run import run_task
 
     cache = None if cache_dir is None else Path(cache_dir)
     run_task(config.task, run_dir, Path(calibration_file), progress=False, cache_dir=cache)
@@ -95,8 +95,6 @@ def _parser() -> argparse.ArgumentParser:
         "per seed, so several seeds show the spread that the learning phase alone causes (default 0)",
     )
     p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
-    from stamp_task.cli import DITHER_HELP, VARIANT_HELP, TaskConfig
-
     p.add_argument("--variant", default=TaskConfig.variant, help=VARIANT_HELP)
     p.add_argument("--dither-deg", type=float, default=TaskConfig.dither_deg, help=DITHER_HELP)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
@@ -105,13 +103,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, default=5, help="feedback trials per learning episode (default 5)")
     p.add_argument("--occlude-fraction", type=float, default=0.0, help="fraction of frames with the hand board hidden")
     p.add_argument("--joint-sensors", action="store_true", help="θ_cur from the joint sensors instead of vision")
-    from stamp_task.cli import CO_CONTRACTION_HELP, GIMBAL_HELP, PRESS_FORCE_HELP, PRESS_HELP, PRESS_MODES
-
-    p.add_argument("--stamp-gimbal", type=float, default=TaskConfig.stamp_gimbal, help=GIMBAL_HELP)
-    p.add_argument("--press", choices=PRESS_MODES, default=TaskConfig.press, help=PRESS_HELP)
-    p.add_argument("--press-force", type=float, default=TaskConfig.press_force_n, help=PRESS_FORCE_HELP)
-    p.add_argument("--co-contraction-N", type=float, default=TaskConfig.co_contraction_n, help=CO_CONTRACTION_HELP)
-    add_routine_options(p)
+    add_mount_and_press_options(p)
     add_run_options(p)
     add_design_option(p)
     add_verbosity_options(p)
@@ -121,14 +113,12 @@ def _parser() -> argparse.ArgumentParser:
 
 def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
     """The calibration runs (one per body) and the task runs (body × offset × seed) of the sweep's options."""
-    from stamp_task.cli import TaskConfig
     from stamp_task.sim_calibration import CalibrateConfig
 
     bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
     seeds = _comma_list(args.seed, int)
     if not bodies or not offsets or not seeds:
         raise OlfcError("--body-seeds, --marker-offsets-mm and --seed must not be empty")
-    routine = routine_overrides(args)
     calibrations = {
         b: RunSpec(
             f"calibration_body{b}",
@@ -142,25 +132,7 @@ def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
     for b in bodies:
         for o in offsets:
             for s in seeds:
-                task = TaskConfig(
-                    routine=routine,
-                    seed=s,
-                    body_seed=b,
-                    marker_offset_mm=o,
-                    learning=not args.no_learning,
-                    variant=args.variant,
-                    dither_deg=args.dither_deg,
-                    stamp_gimbal=args.stamp_gimbal,
-                    press=args.press,
-                    press_force_n=args.press_force,
-                    co_contraction_n=args.co_contraction_N,
-                    width=args.width,
-                    height=args.height,
-                    episodes=args.episodes,
-                    trials=args.trials,
-                    occlude_fraction=args.occlude_fraction,
-                    joint_sensors=args.joint_sensors,
-                )
+                task = task_config(args, seed=s, body_seed=b, marker_offset_mm=o)
                 name = f"body{b}_offset{o:+g}mm" + (f"_seed{s}" if len(seeds) > 1 else "")
                 cal = calibrations[b]
                 extra = {"calibration_file": str(out / cal.name / "calibration.json"), "cache_dir": cache}

@@ -182,7 +182,7 @@ def test_the_variant_registry_lives_in_olfc():
     import olfc.experiments.olfc_common as common
     import olfc.variants as variants
 
-    assert "stamp_task.cli" in {m for m, deps in GRAPH.items() if "olfc.variants" in deps}
+    assert "stamp_task.task_config" in {m for m, deps in GRAPH.items() if "olfc.variants" in deps}
     assert "olfc.experiments.benchmark" in {m for m, deps in GRAPH.items() if "olfc.variants" in deps}
     assert not hasattr(common, "VARIANTS") and not hasattr(common, "make_learned")
     assert variants.DEFAULT_LEARNED == "band_edge" and variants.DEFAULT_LEARNED in variants.VARIANTS

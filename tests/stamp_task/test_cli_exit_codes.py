@@ -6,6 +6,7 @@ import json
 import pytest
 
 import stamp_task.cli as cli
+import stamp_task.estimate_cli as estimate_cli
 
 GOAL = {"center_error_mm": 2.0, "min_coverage": 0.5, "min_peak_force_N": 10.0, "max_smear_mm": 2.0}
 
@@ -116,14 +117,14 @@ def test_bad_task_options_exit_2_before_any_work(tmp_path, capsys, monkeypatch, 
 
 def test_unusable_out_or_calibration_exit_2_before_any_work(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli, "run_task", lambda *a, **k: pytest.fail("ran with bad input"))
-    monkeypatch.setattr(cli, "run_estimation", lambda *a, **k: pytest.fail("ran with bad input"))
+    monkeypatch.setattr(estimate_cli, "run_estimation", lambda *a, **k: pytest.fail("ran with bad input"))
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert cli.task_main(["--out", str(blocker)]) == 2
     assert "--out" in capsys.readouterr().err
     bad = tmp_path / "cal.json"
     bad.write_bytes(b"\xff\xfe not json")
-    assert cli.estimate_main(["--out", str(tmp_path / "o"), "--calibration", str(bad)]) == 2
+    assert estimate_cli.estimate_main(["--out", str(tmp_path / "o"), "--calibration", str(bad)]) == 2
     assert "not UTF-8" in capsys.readouterr().err
 
 
@@ -133,8 +134,8 @@ def test_estimate_with_no_valid_frame_exits_1(tmp_path, capsys, monkeypatch):
         (out_dir / "metrics.json").write_text(json.dumps(m))
         return m
 
-    monkeypatch.setattr(cli, "run_estimation", none_valid)
-    assert cli.estimate_main(["--out", str(tmp_path), "--postures", "4"]) == 1
+    monkeypatch.setattr(estimate_cli, "run_estimation", none_valid)
+    assert estimate_cli.estimate_main(["--out", str(tmp_path), "--postures", "4"]) == 1
     assert "failed: no valid frame in 4 commanded postures" in capsys.readouterr().err
     assert _status(tmp_path)["status"] == "failed"
 

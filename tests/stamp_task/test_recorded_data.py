@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-import stamp_task.cli as cli
+import stamp_task.estimate_cli as estimate_cli
 import stamp_task.sim_calibration as cal_cli
 from calibration.files import Calibration, CameraIntrinsics, load_calibration, save_calibration
 from calibration.recording import PoseFrame, poses_to_dict
@@ -62,11 +62,11 @@ def test_recorded_estimation_matches_live(recorded, tmp_path):
     """stamp-estimate on its own recorded images and muscle lengths gives the live run's estimates exactly."""
     calibration = recorded / "jig" / "calibration.json"
     live = ["--out", str(tmp_path / "live"), "--record", str(tmp_path / "rec"), "--calibration", str(calibration)]
-    assert cli.estimate_main([*live, "--postures", "6", *SIZE, "--no-progress"]) == 0
+    assert estimate_cli.estimate_main([*live, "--postures", "6", *SIZE, "--no-progress"]) == 0
     lengths = tmp_path / "rec" / "poses.json"
     assert all(f["theta"] is None and len(f["length"]) == 10 for f in json.loads(lengths.read_text())["frames"])
     args = ["--out", str(tmp_path / "rep"), "--images", str(tmp_path / "rec"), "--lengths", str(lengths)]
-    assert cli.estimate_main([*args, "--no-progress"]) == 0  # the calibration copied into the recording
+    assert estimate_cli.estimate_main([*args, "--no-progress"]) == 0  # the calibration copied into the recording
     a = json.loads((tmp_path / "live" / "metrics.json").read_text())
     b = json.loads((tmp_path / "rep" / "metrics.json").read_text())
     assert b["ground_truth"] and b["commanded"] == a["commanded"]
@@ -125,7 +125,7 @@ def test_bad_recording_exits_2_with_one_line(tmp_path, capsys, kind):
     assert err.startswith("stamp-calibrate: error: ") and message in err and err.count("\n") == 1, err
     if kind != "board not detected":
         est = ["--out", str(tmp_path / "e"), "--images", str(folder), "--lengths", str(folder / "poses.json")]
-        assert cli.estimate_main([*est, "--calibration", str(intr), "--no-progress"]) == 2
+        assert estimate_cli.estimate_main([*est, "--calibration", str(intr), "--no-progress"]) == 2
         err = capsys.readouterr().err
         assert err.startswith("stamp-estimate: error: ") and message in err and err.count("\n") == 1, err
 
@@ -142,5 +142,5 @@ def test_mode_options_checked_before_any_work(tmp_path, capsys, monkeypatch):
     assert "cannot be combined" in capsys.readouterr().err
     assert cal_cli.main([*out, "--images", str(folder), "--poses", str(folder / "poses.json")]) == 2
     assert "no ChArUco views" in capsys.readouterr().err
-    assert cli.estimate_main([*out, "--images", str(folder), "--lengths", str(folder / "poses.json")]) == 2
+    assert estimate_cli.estimate_main([*out, "--images", str(folder), "--lengths", str(folder / "poses.json")]) == 2
     assert "give --calibration" in capsys.readouterr().err

@@ -136,7 +136,8 @@ def _band_edge(geo):
     """The task's controller: band-edge feedback (nothing learned yet) with the task's co-contraction."""
     from olfc.control.band_edge import BandEdgeController
     from olfc.statics import LearnedStatics
-    from stamp_task.cli import TaskConfig, with_co_contraction
+    from stamp_task.task_config import TaskConfig
+    from stamp_task.task_setup import with_co_contraction
 
     return with_co_contraction(BandEdgeController(LearnedStatics(geo)), TaskConfig().co_contraction_n)
 
@@ -388,7 +389,9 @@ def test_config_sections_check_their_values():
 
 
 def test_short_end_to_end(tmp_path):
-    from stamp_task.cli import TaskConfig, run_task, task_main
+    from stamp_task.cli import task_main
+    from stamp_task.task_config import TaskConfig
+    from stamp_task.task_run import run_task
 
     # 1280 x 960: at 640 x 480 the board is too small at the last waypoint's rest for a valid estimate
     cfg = TaskConfig(episodes=1, trials=2, approach_steps=3, descend_max_steps=4, occlude_fraction=0.2, saved_frames=2)
@@ -519,14 +522,15 @@ def test_stray_marks_are_the_face_paper_contacts_while_watched(scene_arm):
 def test_run_task_pins_torch_to_one_thread_and_restores_it(monkeypatch, tmp_path):
     import torch
 
-    import stamp_task.cli as cli
+    import stamp_task.task_run as task_run
+    from stamp_task.task_config import TaskConfig
 
     seen = []
-    monkeypatch.setattr(cli, "_run_task", lambda *a: seen.append(torch.get_num_threads()) or {"ok": True})
+    monkeypatch.setattr(task_run, "_run_task", lambda *a: seen.append(torch.get_num_threads()) or {"ok": True})
     before = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
-        assert cli.run_task(cli.TaskConfig(), tmp_path) == {"ok": True}
+        assert task_run.run_task(TaskConfig(), tmp_path) == {"ok": True}
         assert seen == [1] and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)

@@ -5,9 +5,10 @@ import argparse
 import pytest
 
 from olfc.errors import OlfcError
-from stamp_task.cli import TaskConfig, task_main
+from stamp_task.cli import task_main
 from stamp_task.routine import RoutineConfig
 from stamp_task.routine_options import add_routine_options, apply_routine_overrides, routine_fields, routine_overrides
+from stamp_task.task_config import TaskConfig
 
 
 def _parse(argv):

@@ -227,7 +227,7 @@ def test_stamp_estimate_reports_the_frame_split(tmp_path):
     """`run_estimation` (2 postures, 640x480, true calibration) records render / detect / estimate ms (median and
     p95) and per frame; each frame's time is the sum of its three stages."""
     from calibration.files import save_calibration
-    from stamp_task.cli import EstimateConfig, run_estimation
+    from stamp_task.estimate_cli import EstimateConfig, run_estimation
 
     cfg = SceneConfig(width=W, height=H)
     arm = SimulatedArm(SimArmConfig(joint_sensors=False), seed=0, extend=StampScene(cfg).extend)

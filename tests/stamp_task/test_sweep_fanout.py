@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from stamp_task import cli
+from stamp_task import task_run
 from stamp_task.sweep import sweep_main
 
 TINY = ["--body-seeds", "0", "--marker-offsets-mm", "-15,0", "--no-learning", "--width", "640", "--height", "480"]
@@ -81,7 +81,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(sequential, 
         ran.append(run_dir.name)
         shutil.copy(sequential / run_dir.name / "metrics.json", run_dir / "metrics.json")
 
-    monkeypatch.setattr(cli, "run_task", run_task)
+    monkeypatch.setattr(task_run, "run_task", run_task)
     monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda *a, **k: pytest.fail("calibrated"))
     assert _sweep(out, sequential.parent / "cache") == 0
     assert ran == [RUNS[1]]
@@ -98,7 +98,7 @@ def test_merge_rebuilds_the_summary_without_running(sequential, tmp_path, monkey
     out = tmp_path / "merged"
     shutil.copytree(sequential, out)
     (out / "metrics.json").unlink()
-    monkeypatch.setattr(cli, "run_task", lambda *a, **k: pytest.fail("--merge ran a run"))
+    monkeypatch.setattr(task_run, "run_task", lambda *a, **k: pytest.fail("--merge ran a run"))
     monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", lambda *a, **k: pytest.fail("calibrated"))
     assert sweep_main(["--merge", str(out), "--no-progress"]) == 0
     assert _summary(out) == _summary(sequential)
