@@ -7,6 +7,7 @@ import pytest
 
 import stamp_task.cli as cli
 import stamp_task.estimate_cli as estimate_cli
+import stamp_task.task_run as task_run
 
 GOAL = {"center_error_mm": 2.0, "min_coverage": 0.5, "min_peak_force_N": 10.0, "max_smear_mm": 2.0}
 
@@ -176,7 +177,7 @@ def test_sweep_exit_codes(tmp_path, capsys, monkeypatch):
         (out_dir / "metrics.json").write_text('{"experiment": "stamp-calibrate"}')
 
     monkeypatch.setattr("stamp_task.sim_calibration.run_calibration", calibrate)
-    monkeypatch.setattr(cli, "run_task", fail)
+    monkeypatch.setattr(task_run, "run_task", fail)
     out = tmp_path / "sweep"
     (out / "calibration_body0").mkdir(parents=True)
     assert sweep_main(["--out", str(out), "--body-seeds", "0", "--marker-offsets-mm", "0"]) == 1
