@@ -9,9 +9,10 @@ marks (face–paper contact before the press with the face centre farther than 3
 before and after learning; all contact before the press and its farthest point from x_place [mm]), the body time
 [s] and command count of the before run, the learning phase and the after run. Units: mm, N, s.
 
-Each body's calibration and each run is a run of `olfc.experiments.fanout` in its own folder: `--jobs N` runs N
-at a time (`--backend ray [--address ADDR]` on Ray), a rerun keeps the runs finished with the same options, and
-`--merge DIR` rebuilds the summary from DIR's finished runs (docs/parallel_runs.md).
+Each body's calibration and each run is a run of `olfc.experiments.fanout` in its own folder (a run starts once
+its body's calibration has finished): `--jobs N` runs N at a time (`--backend ray [--address ADDR]` on Ray), a
+rerun keeps the runs finished with the same options, and `--merge DIR` rebuilds the summary from DIR's finished
+runs (docs/parallel_runs.md).
 """
 
 from __future__ import annotations
@@ -28,7 +29,16 @@ from pathlib import Path
 
 from olfc.design import DEFAULT_DESIGN
 from olfc.errors import OlfcError
-from olfc.experiments.fanout import RunSpec, add_fanout_options, collect, fanout_options, read_plan, run_all, write_plan
+from olfc.experiments.fanout import (
+    RunSpec,
+    add_fanout_options,
+    collect,
+    fanout_options,
+    read_plan,
+    run_all,
+    start_workers,
+    write_plan,
+)
 from olfc.experiments.harness import Run, add_run_options, join_negative_values
 from olfc.log import add_verbosity_options, apply_verbosity
 from olfc.outputs import EXIT_BAD_INPUT, EXIT_FAILED, prepare_dir
@@ -41,12 +51,14 @@ from stamp_task.sweep_summary import (
     summarise_sweep,
     summary_line,
 )
-from stamp_task.task_config import DITHER_HELP, VARIANT_HELP, TaskConfig, add_mount_and_press_options, task_config
 
 __all__ = ["SweepRun", "calibrate_body", "curve_summary", "stamp_run", "summarise_run", "sweep_main"]
 
 #: Options that say how the runs run, not what they compute (kept out of the sweep's config).
 _FANOUT_KEYS = ("jobs", "backend", "address", "merge")
+
+#: What the sweep's runs import, for the fan-out's worker processes to import once.
+_WORKER_IMPORTS = (__name__, "stamp_task.task_config", "stamp_task.task_run", "stamp_task.sim_calibration")
 
 log = logging.getLogger(__name__)
 
@@ -95,6 +107,9 @@ def _parser() -> argparse.ArgumentParser:
         "per seed, so several seeds show the spread that the learning phase alone causes (default 0)",
     )
     p.add_argument("--no-learning", action="store_true", help="before-learning runs only")
+    # torch, MuJoCo etc.: after `start_workers`
+    from stamp_task.task_config import DITHER_HELP, VARIANT_HELP, TaskConfig, add_mount_and_press_options
+
     p.add_argument("--variant", default=TaskConfig.variant, help=VARIANT_HELP)
     p.add_argument("--dither-deg", type=float, default=TaskConfig.dither_deg, help=DITHER_HELP)
     p.add_argument("--width", type=int, default=1280, help="render width [px] (default 1280)")
@@ -114,6 +129,7 @@ def _parser() -> argparse.ArgumentParser:
 def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
     """The calibration runs (one per body) and the task runs (body × offset × seed) of the sweep's options."""
     from stamp_task.sim_calibration import CalibrateConfig
+    from stamp_task.task_config import task_config
 
     bodies, offsets = _comma_list(args.body_seeds, int), _comma_list(args.marker_offsets_mm, float)
     seeds = _comma_list(args.seed, int)
@@ -136,7 +152,7 @@ def _specs(args: argparse.Namespace) -> tuple[list[RunSpec], list[RunSpec]]:
                 name = f"body{b}_offset{o:+g}mm" + (f"_seed{s}" if len(seeds) > 1 else "")
                 cal = calibrations[b]
                 extra = {"calibration_file": str(out / cal.name / "calibration.json"), "cache_dir": cache}
-                runs.append(RunSpec(name, stamp_run, SweepRun(task, cal.config), extra))
+                runs.append(RunSpec(name, stamp_run, SweepRun(task, cal.config), extra, after=(cal.name,)))
     return list(calibrations.values()), runs
 
 
@@ -167,7 +183,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
     """`stamp-sweep`: exit 0 done, 1 a run failed or the sweep was interrupted, 2 bad input."""
     from stamp_task.outcome import failed
 
-    args = _parser().parse_args(join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    argv = join_negative_values(sys.argv[1:] if argv is None else list(argv))
+    start_workers(argv, _WORKER_IMPORTS)  # importing while this process imports the task's modules
+    args = _parser().parse_args(argv)
     apply_verbosity(args)
     merge = args.merge
     try:
@@ -189,8 +207,9 @@ def sweep_main(argv: list[str] | None = None) -> int:
     fanout: dict = {"jobs": options.jobs, "backend": options.backend}
     try:
         if merge is None:
-            run_all(calibrations, args.out, options, desc="stamp sweep calibrations")
-            metrics = run_all(runs, args.out, options, desc="stamp sweep")
+            specs = [*calibrations, *runs]  # a run starts once its body's calibration has finished
+            metrics = run_all(specs, args.out, options, desc="stamp sweep", preload=_WORKER_IMPORTS)
+            metrics = metrics[len(calibrations) :]
         else:
             done, missing, _ = collect(runs, args.out)
             if not done:
