@@ -65,12 +65,8 @@ class StampApproachEnv(MusculoskeletalArmEnv):
     ) -> None:
         if not (isinstance(marker_offset_m, (int, float)) and abs(marker_offset_m) <= 0.05):
             raise ConfigError(f"marker_offset_m must be within [-0.05, 0.05] m, got {marker_offset_m!r}")
-        base = SceneConfig()
         self.marker_offset_m = float(marker_offset_m)
-        self.scene_config = SceneConfig(
-            desk_marker_xy=(base.desk_marker_xy[0] + marker_offset_m, base.desk_marker_xy[1]),
-            paper_center=(base.paper_center[0] + marker_offset_m, base.paper_center[1]),
-        )
+        self.scene_config = SceneConfig().desk_shifted(self.marker_offset_m)
         self.routine_config = RoutineConfig()
         self.ik = StampIK(self.scene_config.stamp_face_center_hand)
         super().__init__(

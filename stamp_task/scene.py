@@ -15,7 +15,7 @@ origin at the top-left outer chessboard corner, x right, y down, z into the boar
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import mujoco
@@ -133,6 +133,14 @@ class SceneConfig:
                 "the stamp gimbal needs stiffness > 0 N·m/rad, a range in (0, 90) deg and a height >= 0 m, got "
                 f"{k}, {self.stamp_gimbal_range_deg}, {self.stamp_gimbal_height}"
             )
+
+    def desk_shifted(self, dx_m: float) -> SceneConfig:
+        """This scene with the desk marker and the paper moved by `dx_m` [m] along body x (`--marker-offset-mm`)."""
+        return replace(
+            self,
+            desk_marker_xy=(self.desk_marker_xy[0] + dx_m, self.desk_marker_xy[1]),
+            paper_center=(self.paper_center[0] + dx_m, self.paper_center[1]),
+        )
 
     @property
     def hand_marker_centers(self) -> np.ndarray:

@@ -56,15 +56,8 @@ def scene_config(config):
     `marker_offset_mm`, the stamp mount's stiffness [N·m/rad] (0: rigid)."""
     from stamp_task.scene import SceneConfig
 
-    base = SceneConfig()
-    dx = config.marker_offset_mm * 1e-3
-    return SceneConfig(
-        width=config.width,
-        height=config.height,
-        desk_marker_xy=(base.desk_marker_xy[0] + dx, base.desk_marker_xy[1]),
-        paper_center=(base.paper_center[0] + dx, base.paper_center[1]),
-        stamp_gimbal_stiffness=config.stamp_gimbal or None,
-    )
+    scene = SceneConfig(width=config.width, height=config.height, stamp_gimbal_stiffness=config.stamp_gimbal or None)
+    return scene.desk_shifted(config.marker_offset_mm * 1e-3)
 
 
 def routine_config(config):
